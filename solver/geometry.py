@@ -1,0 +1,309 @@
+"""The object model: k >= 1 disjoint simple polygons, validated and normalized.
+
+Every algorithm in the solver works on a :class:`CagingObject`: the vertices of all polygons concatenated
+polygon by polygon, each polygon counter-clockwise (interior on the left of every edge), with repeated and
+collinear vertices removed. Edge ``i`` runs from vertex ``i`` to vertex ``nxt[i]``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import shapely
+from shapely.geometry import LinearRing, MultiPolygon, Polygon
+
+from .errors import InvalidObjectError, LimitExceededError
+from .predicates import EPS_REL
+
+__all__ = ["CagingObject", "make_object", "DEFAULT_MAX_VERTICES", "DEFAULT_ARC_TOLERANCE"]
+
+DEFAULT_MAX_VERTICES = 100_000
+#: Disc fingers: the grown object's arcs are replaced by inscribed chords whose sagitta is at most this
+#: fraction of the finger radius (so the polygonal object lies inside the exact grown object by at most
+#: ``DEFAULT_ARC_TOLERANCE * finger_radius``).
+DEFAULT_ARC_TOLERANCE = 1e-3
+
+
+@dataclass(frozen=True, eq=False)
+class CagingObject:
+    """A validated planar object: CCW simple polygons, pairwise disjoint, no holes."""
+
+    polygons: tuple[np.ndarray, ...]
+    finger_radius: float = 0.0
+    vertices: np.ndarray = field(init=False, repr=False)
+    nxt: np.ndarray = field(init=False, repr=False)
+    prv: np.ndarray = field(init=False, repr=False)
+    polygon_of: np.ndarray = field(init=False, repr=False)
+    offsets: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        sizes = np.array([len(p) for p in self.polygons], dtype=np.int64)
+        offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+        vertices = np.ascontiguousarray(np.concatenate(self.polygons, axis=0), dtype=np.float64)
+        idx = np.arange(len(vertices), dtype=np.int64)
+        polygon_of = np.repeat(np.arange(len(sizes), dtype=np.int64), sizes)
+        start = offsets[polygon_of]
+        size = sizes[polygon_of]
+        nxt = start + (idx - start + 1) % size
+        prv = start + (idx - start - 1) % size
+        for name, value in (
+            ("vertices", vertices),
+            ("nxt", nxt),
+            ("prv", prv),
+            ("polygon_of", polygon_of),
+            ("offsets", offsets),
+        ):
+            value.setflags(write=False)
+            object.__setattr__(self, name, value)
+
+    @property
+    def n_vertices(self) -> int:
+        return int(self.vertices.shape[0])
+
+    @property
+    def n_polygons(self) -> int:
+        return len(self.polygons)
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        lo = self.vertices.min(axis=0)
+        hi = self.vertices.max(axis=0)
+        return float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])
+
+    @property
+    def scale(self) -> float:
+        """The bounding-box diagonal: the length every tolerance is relative to."""
+        x0, y0, x1, y1 = self.bounds
+        return float(math.hypot(x1 - x0, y1 - y0))
+
+    @property
+    def tol(self) -> float:
+        """Absolute geometric tolerance (see :mod:`solver.predicates`)."""
+        return EPS_REL * self.scale
+
+    @property
+    def edge_start(self) -> np.ndarray:
+        return self.vertices
+
+    @property
+    def edge_end(self) -> np.ndarray:
+        return self.vertices[self.nxt]
+
+    def canonical_polygons(self) -> list[list[list[float]]]:
+        """Polygons in a canonical form: CCW, each starting at its lexicographically least vertex, sorted.
+
+        Two inputs that differ only in orientation, start vertex or polygon order have the same form.
+        """
+        out = []
+        for p in self.polygons:
+            k = min(range(len(p)), key=lambda i: (p[i, 0], p[i, 1]))
+            q = np.roll(p, -k, axis=0)
+            out.append([[float(x), float(y)] for x, y in q])
+        out.sort()
+        return out
+
+    def shapely(self) -> MultiPolygon:
+        return MultiPolygon([Polygon(p) for p in self.polygons])
+
+
+def make_object(
+    polygons: Any,
+    finger_radius: float = 0.0,
+    *,
+    max_vertices: int = DEFAULT_MAX_VERTICES,
+    arc_tolerance: float = DEFAULT_ARC_TOLERANCE,
+) -> CagingObject:
+    """Validate and normalize ``polygons`` (a sequence of vertex lists) into a :class:`CagingObject`.
+
+    With ``finger_radius > 0`` the object is grown by the radius (disc fingers become points, thesis I.3);
+    components that merge are merged, and a hole closed by the growth is an error.
+
+    Raises
+    ------
+    InvalidObjectError
+        naming the polygon and vertex (input indices) and what is wrong.
+    LimitExceededError
+        when the object has more than ``max_vertices`` vertices.
+    """
+    if isinstance(polygons, CagingObject):
+        if finger_radius:
+            return make_object(
+                [p.tolist() for p in polygons.polygons],
+                finger_radius,
+                max_vertices=max_vertices,
+                arc_tolerance=arc_tolerance,
+            )
+        return polygons
+    try:
+        radius = float(finger_radius)
+    except (TypeError, ValueError):
+        raise InvalidObjectError("finger_radius must be a number") from None
+    if not math.isfinite(radius) or radius < 0:
+        raise InvalidObjectError(f"finger_radius must be finite and >= 0, got {finger_radius!r}")
+    raw = _parse(polygons, max_vertices)
+    scale = _scale(raw)
+    polys = [_normalize(p, i, scale) for i, p in enumerate(raw)]
+    _check_simple(polys)
+    _check_disjoint(polys)
+    if radius > 0:
+        polys = _grow(polys, radius, arc_tolerance, scale)
+        total = sum(len(p[0]) for p in polys)
+        if total > max_vertices:
+            raise LimitExceededError("vertices after growing by the finger radius", total, max_vertices)
+    return CagingObject(tuple(p for p, _ in polys), radius)
+
+
+# --- parsing -------------------------------------------------------------------------------------------
+
+
+def _parse(polygons: Any, max_vertices: int) -> list[np.ndarray]:
+    if isinstance(polygons, np.ndarray) and polygons.ndim == 3:
+        polygons = list(polygons)
+    if not isinstance(polygons, Sequence | np.ndarray) or isinstance(polygons, str | bytes):
+        raise InvalidObjectError("polygons must be a list of polygons, each a list of [x, y] vertices")
+    if len(polygons) == 0:
+        raise InvalidObjectError("the object needs at least one polygon")
+    out = []
+    total = 0
+    for i, poly in enumerate(polygons):
+        if isinstance(poly, str | bytes) or not isinstance(poly, Sequence | np.ndarray):
+            raise InvalidObjectError("a polygon must be a list of [x, y] vertices", polygon=i)
+        total += len(poly)
+        if total > max_vertices:
+            raise LimitExceededError("vertices", sum(len(p) for p in polygons), max_vertices)
+        rows = []
+        for j, pt in enumerate(poly):
+            if isinstance(pt, str | bytes) or not isinstance(pt, Sequence | np.ndarray) or len(pt) != 2:
+                raise InvalidObjectError("a vertex must be a pair [x, y]", polygon=i, vertex=j)
+            try:
+                x, y = float(pt[0]), float(pt[1])
+            except (TypeError, ValueError):
+                raise InvalidObjectError("vertex coordinates must be numbers", polygon=i, vertex=j) from None
+            if not (math.isfinite(x) and math.isfinite(y)):
+                raise InvalidObjectError("vertex coordinates must be finite (no NaN or inf)", i, j)
+            rows.append((x, y))
+        if len(rows) < 3:
+            raise InvalidObjectError(f"a polygon needs at least 3 vertices, got {len(rows)}", polygon=i)
+        out.append(np.array(rows, dtype=np.float64))
+    return out
+
+
+def _scale(raw: list[np.ndarray]) -> float:
+    allv = np.concatenate(raw)
+    d = float(np.hypot(*(allv.max(axis=0) - allv.min(axis=0))))
+    if d == 0.0 or not math.isfinite(d):
+        raise InvalidObjectError("the object has zero extent" if d == 0.0 else "the object's extent overflows")
+    return d
+
+
+def _normalize(p: np.ndarray, index: int, scale: float) -> tuple[np.ndarray, np.ndarray]:
+    """Drop repeated and collinear vertices and orient CCW; returns (coords, input vertex indices)."""
+    ids = np.arange(len(p))
+    keep = np.ones(len(p), dtype=bool)
+    keep[1:] = np.any(p[1:] != p[:-1], axis=1)
+    p, ids = p[keep], ids[keep]
+    if len(p) > 1 and np.all(p[0] == p[-1]):
+        p, ids = p[:-1], ids[:-1]
+    if len(p) < 3:
+        raise InvalidObjectError("fewer than 3 distinct vertices", polygon=index)
+    changed = True
+    while changed and len(p) >= 3:
+        a = np.roll(p, 1, axis=0)
+        c = np.roll(p, -1, axis=0)
+        u, w = p - a, c - p
+        cross = u[:, 0] * w[:, 1] - u[:, 1] * w[:, 0]
+        dot = u[:, 0] * w[:, 0] + u[:, 1] * w[:, 1]
+        lens = np.hypot(u[:, 0], u[:, 1]) * np.hypot(w[:, 0], w[:, 1])
+        flat = np.abs(cross) <= EPS_REL * lens
+        spikes = flat & (dot < 0)
+        if spikes.any() and len(p) > 3:
+            j = int(np.argmax(spikes))
+            raise InvalidObjectError(
+                "the boundary folds back on itself here (a zero-width spike)", polygon=index, vertex=int(ids[j])
+            )
+        changed = bool(flat.any())
+        if changed:
+            # drop every other flagged vertex so that runs of collinear vertices shrink safely
+            drop = flat & ~np.roll(flat, 1)
+            if not drop.any():
+                drop = flat
+            p, ids = p[~drop], ids[~drop]
+    if len(p) < 3:
+        raise InvalidObjectError("the polygon has zero area (all vertices are collinear)", polygon=index)
+    x, y = p[:, 0], p[:, 1]
+    area2 = float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+    if abs(area2) <= EPS_REL * scale * scale:
+        raise InvalidObjectError("the polygon has zero area", polygon=index)
+    if area2 < 0:
+        p, ids = p[::-1].copy(), ids[::-1].copy()
+    return np.ascontiguousarray(p), ids
+
+
+def _check_simple(polys: list[tuple[np.ndarray, np.ndarray]]) -> None:
+    for index, (p, ids) in enumerate(polys):
+        if LinearRing(p).is_simple:
+            continue
+        n = len(p)
+        segs = shapely.linestrings(np.stack([p, np.roll(p, -1, axis=0)], axis=1))
+        tree = shapely.STRtree(segs)
+        a, b = tree.query(segs, predicate="intersects")
+        sel = a < b
+        a, b = a[sel], b[sel]
+        adjacent = ((b - a) == 1) | ((a == 0) & (b == n - 1))
+        bad = ~adjacent
+        if not bad.any():  # adjacent edges overlap: should have been caught as a spike
+            bad = adjacent
+        i, j = int(a[bad][0]), int(b[bad][0])
+        raise InvalidObjectError(
+            f"self-intersection: the edge starting at vertex {int(ids[i])} meets the edge starting at "
+            f"vertex {int(ids[j])}",
+            polygon=index,
+            vertex=int(ids[i]),
+        )
+
+
+def _check_disjoint(polys: list[tuple[np.ndarray, np.ndarray]]) -> None:
+    if len(polys) < 2:
+        return
+    geoms = [Polygon(p) for p, _ in polys]
+    tree = shapely.STRtree(geoms)
+    a, b = tree.query(geoms, predicate="intersects")
+    sel = a < b
+    if not sel.any():
+        return
+    i, j = int(a[sel][0]), int(b[sel][0])
+    gi, gj = geoms[i], geoms[j]
+    if gi.contains(gj) or gj.contains(gi):
+        outer, inner = (i, j) if gi.contains(gj) else (j, i)
+        raise InvalidObjectError(
+            f"polygon {inner} lies inside polygon {outer}: objects with holes are not supported", polygon=inner
+        )
+    kind = "overlaps" if gi.intersection(gj).area > 0 else "touches"
+    raise InvalidObjectError(f"polygon {i} {kind} polygon {j}: components must be disjoint", polygon=i)
+
+
+def _grow(
+    polys: list[tuple[np.ndarray, np.ndarray]], radius: float, arc_tolerance: float, scale: float
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Minkowski sum with a disc of ``radius``, arcs replaced by inscribed chords (sagitta <= tol * r)."""
+    if not (0 < arc_tolerance < 1):
+        raise InvalidObjectError("arc_tolerance must be in (0, 1)")
+    quad_segs = max(1, math.ceil((math.pi / 4) / math.acos(1 - arc_tolerance)))
+    grown = shapely.union_all([Polygon(p).buffer(radius, quad_segs=quad_segs) for p, _ in polys])
+    parts = list(grown.geoms) if isinstance(grown, MultiPolygon) else [grown]
+    out = []
+    for part in parts:
+        if len(part.interiors):
+            raise InvalidObjectError(
+                f"growing the object by the finger radius {radius} encloses a hole: a region no disc finger "
+                "can reach is not supported"
+            )
+        coords = np.asarray(part.exterior.coords)[:-1]
+        out.append(_normalize(coords, len(out), scale + 2 * radius))
+    _check_simple(out)
+    _check_disjoint(out)
+    return out

@@ -1,0 +1,405 @@
+"""Geometric predicates and primitives, the only place in the solver that decides with a tolerance.
+
+Tolerance: ``tol = EPS_REL * scale`` (``scale`` = the object's bounding-box diagonal). Two points closer than
+``tol`` are the same point, a vertex within ``tol`` of a ray lies on it, an edge whose extent across a ray is at
+most ``tol`` runs along it. Directions are compared through cross products of unit vectors against ``EPS_REL``.
+
+The :class:`EdgeGrid` is a uniform bucket grid over the object's edges (about two cells per edge). It answers
+*first entry* ray shooting (the first point where a ray goes into the object's interior; grazing a vertex or
+running along an edge does not count) and *strictly inside* point tests. Both are numba kernels that visit the
+cells along the ray or the one cell of the point, so a query costs O(edges met), not O(n).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+import shapely
+
+__all__ = [
+    "EPS_REL",
+    "EdgeGrid",
+    "build_edge_grid",
+    "first_entry",
+    "strictly_inside",
+    "point_segment_distance",
+    "segment_segment_distance",
+    "closest_point_on_segment",
+]
+
+EPS_REL = 1e-12
+
+_jit = nb.njit(cache=True, nogil=True, fastmath=False)
+
+
+@_jit
+def _cross(ax: float, ay: float, bx: float, by: float) -> float:
+    return ax * by - ay * bx
+
+
+@_jit
+def closest_point_on_segment(px: float, py: float, ax: float, ay: float, bx: float, by: float):
+    """The point of segment ab closest to p (clamped to the segment) and its parameter s in [0, 1]."""
+    ex, ey = bx - ax, by - ay
+    ee = ex * ex + ey * ey
+    s = 0.0 if ee == 0.0 else ((px - ax) * ex + (py - ay) * ey) / ee
+    s = min(1.0, max(0.0, s))
+    return ax + s * ex, ay + s * ey, s
+
+
+@_jit
+def point_segment_distance(px: float, py: float, ax: float, ay: float, bx: float, by: float) -> float:
+    cx, cy, _ = closest_point_on_segment(px, py, ax, ay, bx, by)
+    return math.hypot(px - cx, py - cy)
+
+
+@_jit
+def _segments_cross(ax, ay, bx, by, cx, cy, dx, dy) -> bool:
+    d1 = _cross(bx - ax, by - ay, cx - ax, cy - ay)
+    d2 = _cross(bx - ax, by - ay, dx - ax, dy - ay)
+    d3 = _cross(dx - cx, dy - cy, ax - cx, ay - cy)
+    d4 = _cross(dx - cx, dy - cy, bx - cx, by - cy)
+    return ((d1 > 0) != (d2 > 0)) and ((d3 > 0) != (d4 > 0)) and d1 != 0 and d2 != 0 and d3 != 0 and d4 != 0
+
+
+@_jit
+def segment_segment_distance(ax, ay, bx, by, cx, cy, dx, dy) -> float:
+    """Euclidean distance between the closed segments ab and cd."""
+    if _segments_cross(ax, ay, bx, by, cx, cy, dx, dy):
+        return 0.0
+    d = point_segment_distance(ax, ay, cx, cy, dx, dy)
+    d = min(d, point_segment_distance(bx, by, cx, cy, dx, dy))
+    d = min(d, point_segment_distance(cx, cy, ax, ay, bx, by))
+    return min(d, point_segment_distance(dx, dy, ax, ay, bx, by))
+
+
+@dataclass(frozen=True, eq=False)
+class EdgeGrid:
+    """Uniform bucket grid of the object's edges (CSR layout), with one reference point per cell."""
+
+    vertices: np.ndarray  # (n, 2)
+    nxt: np.ndarray  # (n,)
+    prv: np.ndarray  # (n,)
+    origin: np.ndarray  # (2,)
+    h: float
+    nx: int
+    ny: int
+    cell_start: np.ndarray  # (nx*ny + 1,)
+    cell_edges: np.ndarray  # edge ids
+    ref_inside: np.ndarray  # (nx*ny,) bool: is the cell's reference point strictly inside the object
+    tol: float
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {
+            "vertices": self.vertices,
+            "nxt": self.nxt,
+            "prv": self.prv,
+            "origin": self.origin,
+            "cell_start": self.cell_start,
+            "cell_edges": self.cell_edges,
+            "ref_inside": self.ref_inside,
+            "params": np.array([self.h, self.nx, self.ny, self.tol], dtype=np.float64),
+        }
+
+    @classmethod
+    def from_arrays(cls, a: dict[str, np.ndarray]) -> EdgeGrid:
+        h, nx, ny, tol = (float(x) for x in a["params"])
+        return cls(
+            a["vertices"], a["nxt"], a["prv"], a["origin"], h, int(nx), int(ny),
+            a["cell_start"], a["cell_edges"], a["ref_inside"], tol,
+        )  # fmt: skip
+
+
+# Reference points sit at an irrational fraction of their cell so they do not fall on axis-aligned edges.
+_REF_FRAC = 0.4142135623730951
+
+
+def build_edge_grid(vertices: np.ndarray, nxt: np.ndarray, prv: np.ndarray, tol: float, cells_per_edge=2.0):
+    """Bucket every edge into the grid cells it meets; classify each cell's reference point."""
+    n = len(vertices)
+    lo = vertices.min(axis=0)
+    hi = vertices.max(axis=0)
+    ext = hi - lo
+    pad = max(float(ext.max()) * 1e-6, tol * 16)
+    lo = lo - pad
+    ext = ext + 2 * pad
+    target = max(16.0, cells_per_edge * n)
+    h = float(math.sqrt(ext[0] * ext[1] / target))
+    h = max(h, float(ext.max()) / 4096.0)
+    nx = max(1, int(math.ceil(ext[0] / h)))
+    ny = max(1, int(math.ceil(ext[1] / h)))
+    counts = np.zeros(nx * ny + 1, dtype=np.int64)
+    _bucket_edges(vertices, nxt, lo, h, nx, ny, tol, counts, np.empty(0, np.int64), True)
+    cell_start = np.zeros(nx * ny + 1, dtype=np.int64)
+    np.cumsum(counts[:-1], out=cell_start[1:])
+    cell_edges = np.empty(int(cell_start[-1]), dtype=np.int64)
+    fill = cell_start[:-1].copy()
+    _bucket_edges(vertices, nxt, lo, h, nx, ny, tol, fill, cell_edges, False)
+    ij = np.arange(nx * ny)
+    rx = lo[0] + (ij % nx + _REF_FRAC) * h
+    ry = lo[1] + (ij // nx + _REF_FRAC) * h
+    polys = _polygons_from(vertices, nxt)
+    ref_inside = np.asarray(shapely.contains_xy(polys, rx, ry), dtype=np.bool_)
+    return EdgeGrid(
+        np.ascontiguousarray(vertices, dtype=np.float64), np.asarray(nxt, np.int64), np.asarray(prv, np.int64),
+        np.asarray(lo, np.float64), h, nx, ny, cell_start, cell_edges, ref_inside, float(tol),
+    )  # fmt: skip
+
+
+def _polygons_from(vertices: np.ndarray, nxt: np.ndarray):
+    seen = np.zeros(len(vertices), dtype=bool)
+    polys = []
+    for s in range(len(vertices)):
+        if seen[s]:
+            continue
+        ring = []
+        i = s
+        while not seen[i]:
+            seen[i] = True
+            ring.append(vertices[i])
+            i = nxt[i]
+        polys.append(shapely.Polygon(ring))
+    geom = shapely.MultiPolygon(polys)
+    shapely.prepare(geom)
+    return geom
+
+
+@_jit
+def _bucket_edges(V, nxt, lo, h, nx, ny, tol, out, cell_edges, counting):
+    pad = tol * 4.0
+    for e in range(V.shape[0]):
+        ax, ay = V[e, 0], V[e, 1]
+        bx, by = V[nxt[e], 0], V[nxt[e], 1]
+        i0 = max(0, int(math.floor((min(ax, bx) - pad - lo[0]) / h)))
+        i1 = min(nx - 1, int(math.floor((max(ax, bx) + pad - lo[0]) / h)))
+        j0 = max(0, int(math.floor((min(ay, by) - pad - lo[1]) / h)))
+        j1 = min(ny - 1, int(math.floor((max(ay, by) + pad - lo[1]) / h)))
+        ex, ey = bx - ax, by - ay
+        for j in range(j0, j1 + 1):
+            for i in range(i0, i1 + 1):
+                # separating axis: the edge's normal against the cell's (padded) corners
+                x0 = lo[0] + i * h - pad
+                y0 = lo[1] + j * h - pad
+                x1 = x0 + h + 2 * pad
+                y1 = y0 + h + 2 * pad
+                c1 = _cross(ex, ey, x0 - ax, y0 - ay)
+                c2 = _cross(ex, ey, x1 - ax, y0 - ay)
+                c3 = _cross(ex, ey, x0 - ax, y1 - ay)
+                c4 = _cross(ex, ey, x1 - ax, y1 - ay)
+                if (c1 > 0 and c2 > 0 and c3 > 0 and c4 > 0) or (c1 < 0 and c2 < 0 and c3 < 0 and c4 < 0):
+                    continue
+                c = j * nx + i
+                if counting:
+                    out[c] += 1
+                else:
+                    cell_edges[out[c]] = e
+                    out[c] += 1
+
+
+@_jit
+def _enters_at_vertex(V, nxt, prv, w, dx, dy) -> bool:
+    """Does the unit direction d go strictly into the object's interior at vertex w?"""
+    ax, ay = V[nxt[w], 0] - V[w, 0], V[nxt[w], 1] - V[w, 1]  # outgoing edge direction
+    bx, by = V[prv[w], 0] - V[w, 0], V[prv[w], 1] - V[w, 1]  # back along the incoming edge
+    la = math.hypot(ax, ay)
+    lb = math.hypot(bx, by)
+    ax, ay, bx, by = ax / la, ay / la, bx / lb, by / lb
+    # the interior is the CCW cone from a to b
+    cad = _cross(ax, ay, dx, dy)
+    cdb = _cross(dx, dy, bx, by)
+    if _cross(ax, ay, bx, by) > 0:  # convex vertex: cone narrower than pi
+        return cad > EPS_REL and cdb > EPS_REL
+    # reflex vertex: inside unless d lies in the closed exterior cone from b to a
+    return not (cad <= EPS_REL and cdb <= EPS_REL)
+
+
+@_jit
+def _test_cell(V, nxt, prv, cell_edges, s0, s1, ox, oy, dx, dy, tmin, skip, tol, best_t, best_e):
+    for k in range(s0, s1):
+        e = cell_edges[k]
+        ax, ay = V[e, 0], V[e, 1]
+        bx, by = V[nxt[e], 0], V[nxt[e], 1]
+        ex, ey = bx - ax, by - ay
+        le = math.hypot(ex, ey)
+        denom = _cross(dx, dy, ex, ey)
+        if (
+            denom < -tol and e != skip and nxt[e] != skip
+        ):  # transversal and front-facing: a proper entry through the edge's interior
+            t = _cross(ax - ox, ay - oy, ex, ey) / denom
+            s = _cross(ax - ox, ay - oy, dx, dy) / denom
+            if t >= tmin and t < best_t and s * le > tol and (1.0 - s) * le > tol:
+                best_t = t
+                best_e = e
+        # the edge's start vertex, if it lies on the ray
+        if e != skip:
+            rx, ry = ax - ox, ay - oy
+            t = rx * dx + ry * dy
+            on_ray = t >= tmin and t < best_t and abs(_cross(dx, dy, rx, ry)) <= tol
+            if on_ray and _enters_at_vertex(V, nxt, prv, e, dx, dy):
+                best_t = t
+                best_e = e if denom < 0 else prv[e]
+    return best_t, best_e
+
+
+@_jit
+def first_entry_kernel(V, nxt, prv, lo, h, nx, ny, cell_start, cell_edges, tol, ox, oy, dx, dy, tmin, tmax, skip):
+    """First entry of the ray o + t d (d a unit vector) into the object, for tmin <= t <= tmax.
+
+    Returns (edge, t); edge -1 when the ray stays clear. ``skip`` is a vertex the ray starts from (its two
+    edges are ignored), or -1.
+    """
+    best_t = math.inf
+    best_e = -1
+    # clip the ray to the grid box
+    x0, y0 = lo[0], lo[1]
+    x1, y1 = lo[0] + nx * h, lo[1] + ny * h
+    t0, t1 = tmin, tmax
+    if dx != 0.0:
+        ta, tb = (x0 - ox) / dx, (x1 - ox) / dx
+        if ta > tb:
+            ta, tb = tb, ta
+        t0, t1 = max(t0, ta), min(t1, tb)
+    elif ox < x0 or ox > x1:
+        return -1, math.inf
+    if dy != 0.0:
+        ta, tb = (y0 - oy) / dy, (y1 - oy) / dy
+        if ta > tb:
+            ta, tb = tb, ta
+        t0, t1 = max(t0, ta), min(t1, tb)
+    elif oy < y0 or oy > y1:
+        return -1, math.inf
+    if t0 > t1:
+        return -1, math.inf
+    px, py = ox + t0 * dx, oy + t0 * dy
+    i = min(nx - 1, max(0, int(math.floor((px - x0) / h))))
+    j = min(ny - 1, max(0, int(math.floor((py - y0) / h))))
+    step_i = 1 if dx > 0 else -1
+    step_j = 1 if dy > 0 else -1
+    if dx != 0.0:
+        nxt_x = x0 + (i + (1 if dx > 0 else 0)) * h
+        tmx = (nxt_x - ox) / dx
+        tdx = h / abs(dx)
+    else:
+        tmx = math.inf
+        tdx = math.inf
+    if dy != 0.0:
+        nxt_y = y0 + (j + (1 if dy > 0 else 0)) * h
+        tmy = (nxt_y - oy) / dy
+        tdy = h / abs(dy)
+    else:
+        tmy = math.inf
+        tdy = math.inf
+    while True:
+        c = j * nx + i
+        best_t, best_e = _test_cell(
+            V, nxt, prv, cell_edges, cell_start[c], cell_start[c + 1], ox, oy, dx, dy, tmin, skip, tol, best_t, best_e
+        )
+        t_exit = min(tmx, tmy)
+        if best_t <= t_exit + tol or t_exit > t1:
+            break
+        if tmx < tmy:
+            i += step_i
+            tmx += tdx
+            if i < 0 or i >= nx:
+                break
+        else:
+            j += step_j
+            tmy += tdy
+            if j < 0 or j >= ny:
+                break
+    if best_t > tmax:
+        return -1, math.inf
+    return best_e, best_t
+
+
+@nb.njit(cache=True, parallel=True)
+def _first_entry_many(V, nxt, prv, lo, h, nx, ny, cell_start, cell_edges, tol, O, D, tmin, tmax, skip, out_e, out_t):
+    for k in nb.prange(O.shape[0]):
+        e, t = first_entry_kernel(
+            V, nxt, prv, lo, h, nx, ny, cell_start, cell_edges, tol,
+            O[k, 0], O[k, 1], D[k, 0], D[k, 1], tmin[k], tmax[k], skip[k],
+        )  # fmt: skip
+        out_e[k] = e
+        out_t[k] = t
+
+
+def first_entry(
+    grid: EdgeGrid,
+    origins: np.ndarray,
+    directions: np.ndarray,
+    tmax: np.ndarray | float = math.inf,
+    tmin: np.ndarray | float | None = None,
+    skip: np.ndarray | int = -1,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Vectorized first entry: for rays o + t d (d is normalized here), the edge entered first and its t.
+
+    ``t`` is in length units. ``tmin`` defaults to ``-tol`` (an origin on the boundary pointing inward enters at
+    t = 0). Rays that stay clear within ``tmax`` get edge -1 and t = inf.
+    """
+    O = np.ascontiguousarray(origins, dtype=np.float64).reshape(-1, 2)
+    D = np.ascontiguousarray(directions, dtype=np.float64).reshape(-1, 2)
+    m = len(O)
+    norm = np.hypot(D[:, 0], D[:, 1])
+    norm[norm == 0] = 1.0
+    D = D / norm[:, None]
+    tmax_a = np.broadcast_to(np.asarray(tmax, dtype=np.float64), (m,)).copy()
+    tmin_a = np.broadcast_to(np.asarray(-grid.tol if tmin is None else tmin, dtype=np.float64), (m,)).copy()
+    skip_a = np.broadcast_to(np.asarray(skip, dtype=np.int64), (m,)).copy()
+    out_e = np.empty(m, dtype=np.int64)
+    out_t = np.empty(m, dtype=np.float64)
+    _first_entry_many(
+        grid.vertices, grid.nxt, grid.prv, grid.origin, grid.h, grid.nx, grid.ny, grid.cell_start,
+        grid.cell_edges, grid.tol, O, D, tmin_a, tmax_a, skip_a, out_e, out_t,
+    )  # fmt: skip
+    return out_e, out_t
+
+
+@_jit
+def strictly_inside_kernel(V, nxt, lo, h, nx, ny, cell_start, cell_edges, ref_inside, tol, px, py) -> bool:
+    """Is p strictly inside the object (farther than tol from its boundary)?"""
+    i = int(math.floor((px - lo[0]) / h))
+    j = int(math.floor((py - lo[1]) / h))
+    if i < 0 or j < 0 or i >= nx or j >= ny:
+        return False
+    c = j * nx + i
+    rx = lo[0] + (i + _REF_FRAC) * h
+    ry = lo[1] + (j + _REF_FRAC) * h
+    inside = ref_inside[c]
+    for k in range(cell_start[c], cell_start[c + 1]):
+        e = cell_edges[k]
+        ax, ay = V[e, 0], V[e, 1]
+        bx, by = V[nxt[e], 0], V[nxt[e], 1]
+        if point_segment_distance(px, py, ax, ay, bx, by) <= tol:
+            return False
+        # crossing of segment r->p with edge ab; vertices on the line rp count on the positive side only
+        oa = _cross(px - rx, py - ry, ax - rx, ay - ry) > 0
+        ob = _cross(px - rx, py - ry, bx - rx, by - ry) > 0
+        if oa == ob:
+            continue
+        sr = _cross(bx - ax, by - ay, rx - ax, ry - ay)
+        sp = _cross(bx - ax, by - ay, px - ax, py - ay)
+        if (sr > 0 and sp < 0) or (sr < 0 and sp > 0):
+            inside = not inside
+    return inside
+
+
+@nb.njit(cache=True, parallel=True)
+def _inside_many(V, nxt, lo, h, nx, ny, cell_start, cell_edges, ref_inside, tol, P, out):
+    for k in nb.prange(P.shape[0]):
+        out[k] = strictly_inside_kernel(
+            V, nxt, lo, h, nx, ny, cell_start, cell_edges, ref_inside, tol, P[k, 0], P[k, 1]
+        )
+
+
+def strictly_inside(grid: EdgeGrid, points: np.ndarray) -> np.ndarray:
+    """Vectorized: which points lie strictly inside the object (a finger there is in collision)."""
+    P = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 2)
+    out = np.empty(len(P), dtype=np.bool_)
+    _inside_many(
+        grid.vertices, grid.nxt, grid.origin, grid.h, grid.nx, grid.ny, grid.cell_start, grid.cell_edges,
+        grid.ref_inside, grid.tol, P, out,
+    )  # fmt: skip
+    return out
