@@ -1,0 +1,250 @@
+"""The result of analysing an object: all maximal and minimal cages, and batched per-configuration queries.
+
+:func:`analyze` validates the object, builds the shared edge grid, runs one squeeze method (edge pairs,
+Ch. IV–V, or convex cells, Ch. VII) and the stretch method (Ch. VI). :meth:`Analysis.query` answers any number
+of configurations with vectorized kernels: two point-in-object tests, then the squeeze model's and the stretch
+model's look-ups, each O(log n)-like per configuration (bucket grids, never a scan of the object).
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, fields
+from typing import Any
+
+import numpy as np
+
+from . import artifact
+from .cages import MaximalCage, MinimalCage
+from .errors import ArtifactError, InvalidConfigurationError
+from .geometry import DEFAULT_MAX_VERTICES, CagingObject, make_object
+from .predicates import EdgeGrid, build_edge_grid, strictly_inside
+
+__all__ = ["Analysis", "QueryResult", "analyze", "FORMAT_VERSION", "METHODS"]
+
+#: Bump whenever artifacts or answers change: it is part of the service's content hash.
+FORMAT_VERSION = 1
+
+METHODS = {"convex": ("solver.convex", "ConvexSqueeze"), "edges": ("solver.squeeze", "EdgePairSqueeze")}
+_STRETCH = ("solver.stretch", "VertexPairStretch")
+
+Progress = Callable[[float, str], None] | None
+
+
+def _model(spec: tuple[str, str]) -> Any:
+    module, name = spec
+    return getattr(importlib.import_module(module), name)
+
+
+@dataclass(frozen=True, eq=False)
+class QueryResult:
+    """Per-configuration answers, one array entry per configuration (the product's field names)."""
+
+    separation: np.ndarray
+    in_collision: np.ndarray
+    d_plus: np.ndarray
+    squeeze_caged: np.ndarray
+    maximal_cage_id: np.ndarray
+    d_minus: np.ndarray
+    stretch_caged: np.ndarray
+    minimal_cage_id: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.separation.shape[0])
+
+    def to_records(self) -> list[dict[str, Any]]:
+        """JSON-ready rows: NaN becomes None, cage id -1 becomes None."""
+        cols = {f.name: getattr(self, f.name).tolist() for f in fields(self)}
+        rows = []
+        for k in range(len(self)):
+            row: dict[str, Any] = {}
+            for name, col in cols.items():
+                x = col[k]
+                if isinstance(x, float) and math.isnan(x):
+                    x = None
+                elif name.endswith("_cage_id") and x < 0:
+                    x = None
+                row[name] = x
+            rows.append(row)
+        return rows
+
+
+class Analysis:
+    """Every maximal and minimal cage of an object, and the data to answer queries about it."""
+
+    def __init__(
+        self,
+        obj: CagingObject,
+        grid: EdgeGrid,
+        method: str,
+        squeeze: Any | None,
+        stretch: Any | None,
+        timings: dict[str, float] | None = None,
+    ) -> None:
+        self.object = obj
+        self.grid = grid
+        self.method = method
+        self.squeeze = squeeze
+        self.stretch = stretch
+        self.timings = dict(timings or {})
+
+    @property
+    def finger_radius(self) -> float:
+        return self.object.finger_radius
+
+    @property
+    def maximal_cages(self) -> list[MaximalCage]:
+        return list(self.squeeze.cages) if self.squeeze is not None else []
+
+    @property
+    def minimal_cages(self) -> list[MinimalCage]:
+        return list(self.stretch.cages) if self.stretch is not None else []
+
+    @property
+    def counts(self) -> dict[str, int]:
+        return {"maximal_cages": len(self.maximal_cages), "minimal_cages": len(self.minimal_cages)}
+
+    @property
+    def n_vertices(self) -> int:
+        return self.object.n_vertices
+
+    @property
+    def n_polygons(self) -> int:
+        return self.object.n_polygons
+
+    def squeeze_cells_for(self, u: tuple[float, float]) -> list[tuple[np.ndarray, float, int]]:
+        """Convex method only: cells B with δ of the piece (cell(u), B) and its cage id (see ConvexSqueeze)."""
+        if self.method != "convex" or self.squeeze is None:
+            raise ValueError("exact squeeze regions need the convex method with maximal cages analysed")
+        return self.squeeze.squeeze_cells_for(u)
+
+    def query(self, u: Any, v: Any = None) -> QueryResult:
+        """Answer configurations: ``query(U, V)`` with (N, 2) arrays, or ``query(C)`` with C of shape (N, 2, 2)."""
+        U, V = _configurations(u, v)
+        w = np.hypot(U[:, 0] - V[:, 0], U[:, 1] - V[:, 1])
+        hit = strictly_inside(self.grid, U) | strictly_inside(self.grid, V)
+        free = np.flatnonzero(~hit)
+        Uf, Vf = U[free], V[free]
+        n = len(U)
+        d_plus = np.full(n, np.nan)
+        d_minus = np.full(n, np.nan)
+        max_id = np.full(n, -1, dtype=np.int64)
+        min_id = np.full(n, -1, dtype=np.int64)
+        if self.squeeze is not None and len(free):
+            d_plus[free], max_id[free] = self.squeeze.query(self.grid, Uf, Vf)
+        if self.stretch is not None and len(free):
+            d_minus[free], min_id[free] = self.stretch.query(self.grid, Uf, Vf)
+        with np.errstate(invalid="ignore"):
+            squeeze_caged = d_plus > w
+            stretch_caged = d_minus < w
+        return QueryResult(w, hit, d_plus, squeeze_caged, max_id, d_minus, stretch_caged, min_id)
+
+    # --- (de)serialisation ------------------------------------------------------------------------------
+
+    def to_bytes(self) -> bytes:
+        """A self-contained, pickle-free, memory-mappable artifact of this analysis."""
+        obj = self.object
+        arrays = {"obj_vertices": obj.vertices, "obj_offsets": obj.offsets}
+        arrays.update({f"grid_{k}": v for k, v in self.grid.arrays().items()})
+        if self.squeeze is not None:
+            arrays.update(self.squeeze.arrays())
+        if self.stretch is not None:
+            arrays.update(self.stretch.arrays())
+        meta = {
+            "format_version": FORMAT_VERSION,
+            "method": self.method,
+            "finger_radius": obj.finger_radius,
+            "maximal": self.squeeze is not None,
+            "minimal": self.stretch is not None,
+            "timings": self.timings,
+        }
+        return artifact.dump(meta, arrays)
+
+    @classmethod
+    def from_bytes(cls, data: Any) -> Analysis:
+        """Load an artifact written by :meth:`to_bytes` (zero-copy from bytes, memoryview or mmap)."""
+        meta, a = artifact.load(data)
+        if meta.get("format_version") != FORMAT_VERSION:
+            raise ArtifactError(f"artifact format {meta.get('format_version')} != solver format {FORMAT_VERSION}")
+        if meta.get("method") not in METHODS:
+            raise ArtifactError(f"artifact has unknown method {meta.get('method')!r}")
+        off = a["obj_offsets"]
+        verts = a["obj_vertices"]
+        obj = CagingObject(tuple(verts[off[i] : off[i + 1]] for i in range(len(off) - 1)), meta["finger_radius"])
+        grid = EdgeGrid.from_arrays({k[5:]: v for k, v in a.items() if k.startswith("grid_")})
+        squeeze = _model(METHODS[meta["method"]]).from_arrays(a) if meta["maximal"] else None
+        stretch = _model(_STRETCH).from_arrays(a) if meta["minimal"] else None
+        return cls(obj, grid, meta["method"], squeeze, stretch, meta.get("timings"))
+
+
+def _configurations(u: Any, v: Any) -> tuple[np.ndarray, np.ndarray]:
+    try:
+        if v is None:
+            C = np.asarray(u, dtype=np.float64)
+            if C.ndim != 3 or C.shape[1:] != (2, 2):
+                raise InvalidConfigurationError(
+                    f"configurations must have shape (N, 2, 2) as [[[ux, uy], [vx, vy]], ...], got {C.shape}"
+                )
+            U, V = C[:, 0, :], C[:, 1, :]
+        else:
+            U = np.asarray(u, dtype=np.float64).reshape(-1, 2) if np.ndim(u) == 1 else np.asarray(u, np.float64)
+            V = np.asarray(v, dtype=np.float64).reshape(-1, 2) if np.ndim(v) == 1 else np.asarray(v, np.float64)
+            if U.ndim != 2 or U.shape[1] != 2 or U.shape != V.shape:
+                raise InvalidConfigurationError(f"u and v must both have shape (N, 2), got {U.shape} and {V.shape}")
+    except (TypeError, ValueError) as exc:
+        if isinstance(exc, InvalidConfigurationError):
+            raise
+        raise InvalidConfigurationError(f"configurations must be numbers: {exc}") from None
+    bad = ~(np.isfinite(U).all(axis=1) & np.isfinite(V).all(axis=1))
+    if bad.any():
+        raise InvalidConfigurationError("coordinates must be finite (no NaN or inf)", index=int(np.argmax(bad)))
+    return np.ascontiguousarray(U), np.ascontiguousarray(V)
+
+
+def analyze(
+    polygons: Any,
+    finger_radius: float = 0.0,
+    *,
+    method: str = "convex",
+    maximal: bool = True,
+    minimal: bool = True,
+    max_vertices: int = DEFAULT_MAX_VERTICES,
+    progress: Progress = None,
+) -> Analysis:
+    """Compute every maximal cage (unless ``maximal=False``) and minimal cage (unless ``minimal=False``).
+
+    ``method`` chooses the squeeze algorithm: ``"convex"`` (convex-cell pairs, Ch. VII, the default) or
+    ``"edges"`` (edge pairs, Ch. IV–V); both give the same d⁺. ``progress(fraction, stage)`` is called as
+    the work proceeds.
+    """
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {sorted(METHODS)}, got {method!r}")
+    timings: dict[str, float] = {}
+    t0 = time.perf_counter()
+    obj = make_object(polygons, finger_radius, max_vertices=max_vertices)
+    grid = build_edge_grid(obj.vertices, obj.nxt, obj.prv, obj.tol)
+    timings["prepare"] = time.perf_counter() - t0
+
+    def stage(lo: float, hi: float) -> Progress:
+        if progress is None:
+            return None
+        return lambda f, s: progress(lo + (hi - lo) * min(1.0, max(0.0, f)), s)
+
+    if progress:
+        progress(0.02, "validated")
+    split = 0.6 if (maximal and minimal) else 1.0
+    squeeze = stretch = None
+    if maximal:
+        t0 = time.perf_counter()
+        squeeze = _model(METHODS[method]).build(obj, grid, stage(0.02, split))
+        timings["maximal"] = time.perf_counter() - t0
+    if minimal:
+        t0 = time.perf_counter()
+        stretch = _model(_STRETCH).build(obj, grid, stage(split if maximal else 0.02, 1.0))
+        timings["minimal"] = time.perf_counter() - t0
+    if progress:
+        progress(1.0, "done")
+    return Analysis(obj, grid, method, squeeze, stretch, timings)

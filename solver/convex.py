@@ -1,0 +1,415 @@
+"""Maximal cages over pairs of convex cells of the free space (thesis Ch. VII).
+
+A piece is R_A × R_B for two convex cells. The piece is convex in R⁴ and the separation is convex on it, so
+every configuration in it reaches the piece's least-separation configuration without the separation ever
+exceeding its own: d⁺(u, v) = max(|u − v|, δ_AB) for all (u, v) in the piece (the note's point 5). Two pieces
+(A, C) and (B, C) are adjacent where A and B share a boundary s; the transition's cost is the least separation
+on their common boundary, min{|x − y| : x ∈ s, y ∈ C} (Lemma IV.2.4). δ then comes from the min–max propagation
+started at the pieces (A, A), and a query is two point locations and a table look-up.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+
+import numba as nb
+import numpy as np
+
+from .cages import Grasp, MaximalCage, cages_from_arrays, cages_to_arrays, form_cages, make_cages
+from .geometry import CagingObject
+from .predicates import EdgeGrid, point_segment_distance, segment_segment_distance
+from .propagate import bottleneck
+from .triangulate import RAY, ConvexPartition, partition_free_space
+
+__all__ = ["ConvexSqueeze"]
+
+Progress = Callable[[float, str], None] | None
+
+
+class ConvexSqueeze:
+    """The convex-cell piece graph of an object, propagated: δ per cell pair and the maximal cages."""
+
+    method = "convex"
+
+    def __init__(
+        self,
+        part: ConvexPartition,
+        delta: np.ndarray,
+        cage_of: np.ndarray,
+        cages: list[MaximalCage],
+        locator: dict[str, np.ndarray],
+        timings: dict[str, float],
+    ) -> None:
+        self.part = part
+        self.delta = delta
+        self.cage_of = cage_of
+        self.cages = cages
+        self.locator = locator
+        self.timings = timings
+
+    @property
+    def n_cells(self) -> int:
+        return self.part.n_cells
+
+    @classmethod
+    def build(cls, obj: CagingObject, grid: EdgeGrid, progress: Progress = None) -> ConvexSqueeze:
+        timings: dict[str, float] = {}
+        t0 = time.perf_counter()
+        part = partition_free_space(obj)
+        r = part.n_cells
+        timings["partition"] = time.perf_counter() - t0
+        if progress:
+            progress(0.15, "convex partition")
+        t0 = time.perf_counter()
+        a, b, cost = _transitions(part.boundaries, part.boundary_cells, part.elements, part.cell_start)
+        n_pieces = r * (r + 1) // 2
+        init = np.full(n_pieces, np.inf)
+        diag = np.arange(r)
+        init[_tri(diag, diag, r)] = 0.0
+        timings["transitions"] = time.perf_counter() - t0
+        if progress:
+            progress(0.5, "transitions")
+        t0 = time.perf_counter()
+        delta, root = bottleneck(n_pieces, a, b, cost, init)
+        timings["propagate"] = time.perf_counter() - t0
+        if progress:
+            progress(0.8, "propagation")
+        t0 = time.perf_counter()
+        extreme = _cell_pair_distances(part.elements, part.cell_start)
+        cage_of, groups = form_cages(delta, root, extreme, squeeze=True)
+        pairs = _pairs(r)
+        grasps = [_grasp(part, *pairs[best]) for _, _, best in groups]
+        cages = make_cages(groups, pairs, grasps, squeeze=True)
+        locator = _build_locator(part)
+        timings["cages"] = time.perf_counter() - t0
+        return cls(part, delta, cage_of, cages, locator, timings)  # type: ignore[arg-type]
+
+    # --- queries ---------------------------------------------------------------------------------------
+
+    def locate(self, P: np.ndarray) -> np.ndarray:
+        """The cell containing each point (points in the object get the nearest free triangle's cell)."""
+        P = np.ascontiguousarray(P, dtype=np.float64).reshape(-1, 2)
+        out = np.empty(len(P), dtype=np.int64)
+        L = self.locator
+        _locate_many(
+            L["tri_xy"], L["tri_cell"], L["origin"], L["params"], L["cell_start"], L["cell_tris"],
+            self.part.center, self.part.half, self.part.n_cells - 4, P, out,
+        )  # fmt: skip
+        return out
+
+    def query(self, grid: EdgeGrid, U: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """d⁺ and the maximal cage id of configurations not in collision."""
+        A = self.locate(U)
+        B = self.locate(V)
+        idx = _tri(np.minimum(A, B), np.maximum(A, B), self.n_cells)
+        w = np.hypot(U[:, 0] - V[:, 0], U[:, 1] - V[:, 1])
+        d = self.delta[idx]
+        caged = w < d
+        return np.where(caged, d, w), np.where(caged, self.cage_of[idx], -1)
+
+    def squeeze_cells_for(self, u: tuple[float, float]) -> list[tuple[np.ndarray, float, int]]:
+        """For a first finger at u: every cell B with δ of the piece (cell(u), B) and its cage id.
+
+        The exact squeeze-caging region of the second finger is the union of B ∩ disc(u, δ) over the pieces
+        that are caging there (thesis VII: d⁺ = max(w, δ_AB) on the whole piece).
+        """
+        A = int(self.locate(np.array([u], dtype=np.float64))[0])
+        r = self.n_cells
+        Bs = np.arange(r)
+        idx = _tri(np.minimum(A, Bs), np.maximum(A, Bs), r)
+        return [
+            (self.part.cell_polygon(int(b)), float(self.delta[i]), int(self.cage_of[i]))
+            for b, i in zip(Bs, idx, strict=True)
+        ]
+
+    # --- (de)serialisation -----------------------------------------------------------------------------
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        p = self.part
+        out = {
+            "cx_center": p.center,
+            "cx_half": np.array([p.half]),
+            "cx_points": p.points,
+            "cx_triangles": p.triangles,
+            "cx_triangle_cell": p.triangle_cell,
+            "cx_elements": p.elements,
+            "cx_cell_start": p.cell_start,
+            "cx_boundaries": p.boundaries,
+            "cx_boundary_cells": p.boundary_cells,
+            "cx_delta": self.delta,
+            "cx_cage_of": self.cage_of,
+        }
+        out.update({f"cx_loc_{k}": v for k, v in self.locator.items()})
+        out.update(cages_to_arrays("cx_cage_", self.cages))
+        return out
+
+    @classmethod
+    def from_arrays(cls, a: dict[str, np.ndarray]) -> ConvexSqueeze:
+        part = ConvexPartition(
+            center=a["cx_center"],
+            half=float(a["cx_half"][0]),
+            points=a["cx_points"],
+            triangles=a["cx_triangles"],
+            triangle_cell=a["cx_triangle_cell"],
+            elements=a["cx_elements"],
+            cell_start=a["cx_cell_start"],
+            boundaries=a["cx_boundaries"],
+            boundary_cells=a["cx_boundary_cells"],
+        )
+        locator = {k[len("cx_loc_") :]: v for k, v in a.items() if k.startswith("cx_loc_")}
+        cages = cages_from_arrays("cx_cage_", a, squeeze=True)
+        return cls(part, a["cx_delta"], a["cx_cage_of"], cages, locator, {})
+
+
+# --- piece indexing ----------------------------------------------------------------------------------------
+
+
+def _tri(i: np.ndarray, j: np.ndarray, r: int) -> np.ndarray:
+    """Index of the unordered pair {i, j} (i <= j) among r(r+1)/2 pieces."""
+    i = np.asarray(i, dtype=np.int64)
+    j = np.asarray(j, dtype=np.int64)
+    return i * r - (i * (i - 1)) // 2 + (j - i)
+
+
+def _pairs(r: int) -> np.ndarray:
+    i, j = np.triu_indices(r)
+    return np.stack([i, j], axis=1).astype(np.int64)
+
+
+# --- distances between boundary elements (segments and rays) -----------------------------------------------
+
+
+@nb.njit(cache=True)
+def _point_ray_distance(px, py, ox, oy, dx, dy):
+    t = max(0.0, (px - ox) * dx + (py - oy) * dy)
+    return math.hypot(px - ox - t * dx, py - oy - t * dy)
+
+
+@nb.njit(cache=True)
+def _point_element_distance(px, py, e):
+    if e[4] == RAY:
+        return _point_ray_distance(px, py, e[0], e[1], e[2], e[3])
+    return point_segment_distance(px, py, e[0], e[1], e[2], e[3])
+
+
+@nb.njit(cache=True)
+def _ray_hits(ox, oy, dx, dy, ax, ay, bx, by, b_is_ray):
+    """Does the ray (o, d) properly cross the segment ab (or the ray from a with direction b)?"""
+    ex, ey = (bx, by) if b_is_ray else (bx - ax, by - ay)
+    den = dx * ey - dy * ex
+    if den == 0.0:
+        return False
+    t = ((ax - ox) * ey - (ay - oy) * ex) / den
+    s = ((ax - ox) * dy - (ay - oy) * dx) / den
+    return t > 0.0 and s > 0.0 and (b_is_ray or s < 1.0)
+
+
+@nb.njit(cache=True)
+def _element_distance(e, f):
+    """Distance between two boundary elements, each a segment or a ray."""
+    if e[4] != RAY and f[4] != RAY:
+        return segment_segment_distance(e[0], e[1], e[2], e[3], f[0], f[1], f[2], f[3])
+    if e[4] == RAY and _ray_hits(e[0], e[1], e[2], e[3], f[0], f[1], f[2], f[3], f[4] == RAY):
+        return 0.0
+    if f[4] == RAY and _ray_hits(f[0], f[1], f[2], f[3], e[0], e[1], e[2], e[3], e[4] == RAY):
+        return 0.0
+    d = min(_point_element_distance(e[0], e[1], f), _point_element_distance(f[0], f[1], e))
+    if e[4] != RAY:
+        d = min(d, _point_element_distance(e[2], e[3], f))
+    if f[4] != RAY:
+        d = min(d, _point_element_distance(f[2], f[3], e))
+    return d
+
+
+@nb.njit(cache=True, parallel=True)
+def _transition_costs(boundaries, elements, cell_start):
+    nb_, r = boundaries.shape[0], cell_start.shape[0] - 1
+    cost = np.empty((nb_, r), dtype=np.float64)
+    for k in nb.prange(nb_):
+        s = boundaries[k]
+        for c in range(r):
+            d = math.inf
+            for m in range(cell_start[c], cell_start[c + 1]):
+                d = min(d, _element_distance(s, elements[m]))
+                if d == 0.0:
+                    break
+            cost[k, c] = d
+    return cost
+
+
+def _transitions(boundaries, boundary_cells, elements, cell_start):
+    """Transitions {(A, C), (B, C)} for every shared boundary s of cells A, B and every cell C, cost dist(s, C)."""
+    r = len(cell_start) - 1
+    cost = _transition_costs(boundaries, elements, cell_start)
+    C = np.arange(r)[None, :]
+    A = boundary_cells[:, :1]
+    B = boundary_cells[:, 1:]
+    a = _tri(np.minimum(A, C), np.maximum(A, C), r).ravel()
+    b = _tri(np.minimum(B, C), np.maximum(B, C), r).ravel()
+    return a, b, cost.ravel()
+
+
+@nb.njit(cache=True, parallel=True)
+def _cell_pair_distances(elements, cell_start):
+    """Least separation of every piece: the distance between its two cells (0 on the diagonal)."""
+    r = cell_start.shape[0] - 1
+    out = np.zeros(r * (r + 1) // 2, dtype=np.float64)
+    for i in nb.prange(r):
+        base = i * r - (i * (i - 1)) // 2
+        for j in range(i + 1, r):
+            d = math.inf
+            for p in range(cell_start[i], cell_start[i + 1]):
+                for q in range(cell_start[j], cell_start[j + 1]):
+                    d = min(d, _element_distance(elements[p], elements[q]))
+            out[base + j - i] = d
+    return out
+
+
+def _closest_points(e: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A pair of closest points of two disjoint elements (attained at an endpoint of one of them)."""
+    best = (math.inf, e[:2], f[:2])
+
+    def project(p: np.ndarray, g: np.ndarray) -> np.ndarray:
+        o = g[:2]
+        d = g[2:4] if g[4] == RAY else g[2:4] - g[:2]
+        dd = float(d @ d)
+        t = max(0.0, float((p - o) @ d) / dd) if dd > 0 else 0.0
+        if g[4] != RAY:
+            t = min(1.0, t)
+        return o + t * d
+
+    ends_e = [e[:2]] + ([] if e[4] == RAY else [e[2:4]])
+    ends_f = [f[:2]] + ([] if f[4] == RAY else [f[2:4]])
+    for p in ends_e:
+        q = project(p, f)
+        dist = float(np.hypot(*(p - q)))
+        if dist < best[0]:
+            best = (dist, p, q)
+    for q in ends_f:
+        p = project(q, e)
+        dist = float(np.hypot(*(p - q)))
+        if dist < best[0]:
+            best = (dist, p, q)
+    return best[1], best[2]
+
+
+def _grasp(part: ConvexPartition, i: int, j: int) -> Grasp:
+    """The least-separation configuration of the piece (cell i, cell j)."""
+    E = part.elements
+    best = (math.inf, 0, 0)
+    for p in range(part.cell_start[i], part.cell_start[i + 1]):
+        for q in range(part.cell_start[j], part.cell_start[j + 1]):
+            d = _element_distance(E[p], E[q])
+            if d < best[0]:
+                best = (d, p, q)
+    u, v = _closest_points(E[best[1]], E[best[2]])
+    return Grasp((float(u[0]), float(u[1])), (float(v[0]), float(v[1])), float(best[0]))
+
+
+# --- point location of cells: a bucket grid over the free triangles -----------------------------------------
+
+
+def _build_locator(part: ConvexPartition) -> dict[str, np.ndarray]:
+    tri_xy = np.ascontiguousarray(part.points[part.triangles].reshape(-1, 6))
+    lo = part.center - part.half
+    size = 2 * part.half
+    n = max(1, int(math.ceil(math.sqrt(2 * len(tri_xy)))))
+    h = size / n
+    counts = np.zeros(n * n + 1, dtype=np.int64)
+    _bucket_triangles(tri_xy, lo, h, n, counts, np.empty(0, np.int64), True)
+    cell_start = np.zeros(n * n + 1, dtype=np.int64)
+    np.cumsum(counts[:-1], out=cell_start[1:])
+    cell_tris = np.empty(int(cell_start[-1]), dtype=np.int64)
+    fill = cell_start[:-1].copy()
+    _bucket_triangles(tri_xy, lo, h, n, fill, cell_tris, False)
+    return {
+        "tri_xy": tri_xy,
+        "tri_cell": part.triangle_cell,
+        "origin": lo.astype(np.float64),
+        "params": np.array([h, n], dtype=np.float64),
+        "cell_start": cell_start,
+        "cell_tris": cell_tris,
+    }
+
+
+@nb.njit(cache=True)
+def _bucket_triangles(X, lo, h, n, out, cell_tris, counting):
+    for t in range(X.shape[0]):
+        xs = (X[t, 0], X[t, 2], X[t, 4])
+        ys = (X[t, 1], X[t, 3], X[t, 5])
+        i0 = max(0, int(math.floor((min(xs) - lo[0]) / h)))
+        i1 = min(n - 1, int(math.floor((max(xs) - lo[0]) / h)))
+        j0 = max(0, int(math.floor((min(ys) - lo[1]) / h)))
+        j1 = min(n - 1, int(math.floor((max(ys) - lo[1]) / h)))
+        for j in range(j0, j1 + 1):
+            for i in range(i0, i1 + 1):
+                x0 = lo[0] + i * h
+                y0 = lo[1] + j * h
+                x1 = x0 + h
+                y1 = y0 + h
+                sep = False
+                for k in range(3):
+                    ax, ay = xs[k], ys[k]
+                    bx, by = xs[(k + 1) % 3], ys[(k + 1) % 3]
+                    ex, ey = bx - ax, by - ay
+                    # the triangle lies left of each CCW edge: the cell is separated if all corners are right
+                    c1 = ex * (y0 - ay) - ey * (x0 - ax)
+                    c2 = ex * (y0 - ay) - ey * (x1 - ax)
+                    c3 = ex * (y1 - ay) - ey * (x0 - ax)
+                    c4 = ex * (y1 - ay) - ey * (x1 - ax)
+                    if c1 < 0 and c2 < 0 and c3 < 0 and c4 < 0:
+                        sep = True
+                        break
+                if sep:
+                    continue
+                c = j * n + i
+                if counting:
+                    out[c] += 1
+                else:
+                    cell_tris[out[c]] = t
+                    out[c] += 1
+
+
+@nb.njit(cache=True)
+def _locate_one(X, tri_cell, lo, h, n, cell_start, cell_tris, center, half, n_in, px, py):
+    dx, dy = px - center[0], py - center[1]
+    if max(abs(dx), abs(dy)) > half:
+        if dy <= -abs(dx):
+            return n_in + 0
+        if dx >= abs(dy):
+            return n_in + 1
+        if dy >= abs(dx):
+            return n_in + 2
+        return n_in + 3
+    i = min(n - 1, max(0, int(math.floor((px - lo[0]) / h))))
+    j = min(n - 1, max(0, int(math.floor((py - lo[1]) / h))))
+    c = j * n + i
+    best = -1
+    best_score = -math.inf
+    for k in range(cell_start[c], cell_start[c + 1]):
+        t = cell_tris[k]
+        score = math.inf
+        for m in range(3):
+            ax, ay = X[t, 2 * m], X[t, 2 * m + 1]
+            bx, by = X[t, (2 * m + 2) % 6], X[t, (2 * m + 3) % 6]
+            ex, ey = bx - ax, by - ay
+            le = math.hypot(ex, ey)
+            score = min(score, (ex * (py - ay) - ey * (px - ax)) / le)  # signed distance, inside > 0
+        if score > best_score:
+            best_score = score
+            best = t
+            if score >= 0.0:
+                break
+    if best < 0:
+        return -1
+    return tri_cell[best]
+
+
+@nb.njit(cache=True, parallel=True)
+def _locate_many(X, tri_cell, lo, params, cell_start, cell_tris, center, half, n_in, P, out):
+    h = params[0]
+    n = int(params[1])
+    for k in nb.prange(P.shape[0]):
+        out[k] = _locate_one(X, tri_cell, lo, h, n, cell_start, cell_tris, center, half, n_in, P[k, 0], P[k, 1])
