@@ -63,9 +63,7 @@ class QueryResult:
             row: dict[str, Any] = {}
             for name, col in cols.items():
                 x = col[k]
-                if isinstance(x, float) and math.isnan(x):
-                    x = None
-                elif name.endswith("_cage_id") and x < 0:
+                if isinstance(x, float) and math.isnan(x) or name.endswith("_cage_id") and x < 0:
                     x = None
                 row[name] = x
             rows.append(row)

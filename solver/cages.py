@@ -93,24 +93,22 @@ def form_cages(
     cage_of = np.full(len(delta), -1, dtype=np.int64)
     if len(members) == 0:
         return cage_of, []
-    roots, inverse = np.unique(root[members], return_inverse=True)
-    order = np.argsort(inverse, kind="stable")
-    bounds = np.searchsorted(inverse[order], np.arange(len(roots) + 1))
-    groups = []
-    for g in range(len(roots)):
-        idx = members[order[bounds[g] : bounds[g + 1]]]
-        best = idx[np.argmin(extreme[idx])] if squeeze else idx[np.argmax(extreme[idx])]
-        groups.append((float(delta[idx[0]]), idx, int(best)))
-
+    ext = extreme[members] if squeeze else -extreme[members]
+    order = np.lexsort((members, ext, root[members]))  # by root, then best extreme first
+    members = members[order]
+    r = root[members]
+    first = np.flatnonzero(np.r_[True, r[1:] != r[:-1]])
+    bounds = np.r_[first, len(members)]
+    best = members[first]
+    crit = delta[best]
+    margin = (crit - extreme[best]) if squeeze else (extreme[best] - crit)
     # strongest first: the largest margin between critical value and grasp separation, then the value itself
-    def key(g: tuple[float, np.ndarray, int]) -> tuple[float, float]:
-        crit, _, best = g
-        margin = crit - extreme[best] if squeeze else extreme[best] - crit
-        return (-round(margin, 9), -round(crit, 9) if squeeze else round(crit, 9))
-
-    groups.sort(key=key)
-    for cid, (_, idx, _) in enumerate(groups):
+    rank = np.lexsort((np.round(-crit if squeeze else crit, 9), np.round(-margin, 9)))
+    groups = []
+    for cid, g in enumerate(rank):
+        idx = members[bounds[g] : bounds[g + 1]]
         cage_of[idx] = cid
+        groups.append((float(crit[g]), idx, int(best[g])))
     return cage_of, groups
 
 

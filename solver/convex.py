@@ -78,9 +78,10 @@ class ConvexSqueeze:
             progress(0.8, "propagation")
         t0 = time.perf_counter()
         extreme = _cell_pair_distances(part.elements, part.cell_start)
+        timings["piece_minima"] = time.perf_counter() - t0
         cage_of, groups = form_cages(delta, root, extreme, squeeze=True)
         pairs = _pairs(r)
-        grasps = [_grasp(part, *pairs[best]) for _, _, best in groups]
+        grasps = _grasp_list(part, pairs[[best for _, _, best in groups]].reshape(-1, 2))
         cages = make_cages(groups, pairs, grasps, squeeze=True)
         locator = _build_locator(part)
         timings["cages"] = time.perf_counter() - t0
@@ -267,45 +268,56 @@ def _cell_pair_distances(elements, cell_start):
     return out
 
 
-def _closest_points(e: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """A pair of closest points of two disjoint elements (attained at an endpoint of one of them)."""
-    best = (math.inf, e[:2], f[:2])
-
-    def project(p: np.ndarray, g: np.ndarray) -> np.ndarray:
-        o = g[:2]
-        d = g[2:4] if g[4] == RAY else g[2:4] - g[:2]
-        dd = float(d @ d)
-        t = max(0.0, float((p - o) @ d) / dd) if dd > 0 else 0.0
-        if g[4] != RAY:
-            t = min(1.0, t)
-        return o + t * d
-
-    ends_e = [e[:2]] + ([] if e[4] == RAY else [e[2:4]])
-    ends_f = [f[:2]] + ([] if f[4] == RAY else [f[2:4]])
-    for p in ends_e:
-        q = project(p, f)
-        dist = float(np.hypot(*(p - q)))
-        if dist < best[0]:
-            best = (dist, p, q)
-    for q in ends_f:
-        p = project(q, e)
-        dist = float(np.hypot(*(p - q)))
-        if dist < best[0]:
-            best = (dist, p, q)
-    return best[1], best[2]
+@nb.njit(cache=True)
+def _project_on_element(px, py, g):
+    ox, oy = g[0], g[1]
+    if g[4] == RAY:
+        dx, dy = g[2], g[3]
+    else:
+        dx, dy = g[2] - g[0], g[3] - g[1]
+    dd = dx * dx + dy * dy
+    t = 0.0 if dd == 0.0 else max(0.0, ((px - ox) * dx + (py - oy) * dy) / dd)
+    if g[4] != RAY:
+        t = min(1.0, t)
+    return ox + t * dx, oy + t * dy
 
 
-def _grasp(part: ConvexPartition, i: int, j: int) -> Grasp:
-    """The least-separation configuration of the piece (cell i, cell j)."""
-    E = part.elements
-    best = (math.inf, 0, 0)
-    for p in range(part.cell_start[i], part.cell_start[i + 1]):
-        for q in range(part.cell_start[j], part.cell_start[j + 1]):
-            d = _element_distance(E[p], E[q])
-            if d < best[0]:
-                best = (d, p, q)
-    u, v = _closest_points(E[best[1]], E[best[2]])
-    return Grasp((float(u[0]), float(u[1])), (float(v[0]), float(v[1])), float(best[0]))
+@nb.njit(cache=True, parallel=True)
+def _grasps(elements, cell_start, I, J, out):
+    """Closest points (ux, uy, vx, vy, separation) of cells I[k] and J[k]: the piece's least separation."""
+    for k in nb.prange(I.shape[0]):
+        best, bp, bq = math.inf, -1, -1
+        for p in range(cell_start[I[k]], cell_start[I[k] + 1]):
+            for q in range(cell_start[J[k]], cell_start[J[k] + 1]):
+                d = _element_distance(elements[p], elements[q])
+                if d < best:
+                    best, bp, bq = d, p, q
+        e, f = elements[bp], elements[bq]
+        # disjoint convex elements: a closest pair has an endpoint of one of them
+        best_d = math.inf
+        for side in range(2):
+            g, o = (e, f) if side == 0 else (f, e)
+            for end in range(2):
+                if end == 1 and g[4] == RAY:
+                    continue
+                px, py = g[2 * end], g[2 * end + 1]
+                qx, qy = _project_on_element(px, py, o)
+                d = math.hypot(px - qx, py - qy)
+                if d < best_d:
+                    best_d = d
+                    if side == 0:
+                        out[k, 0], out[k, 1], out[k, 2], out[k, 3] = px, py, qx, qy
+                    else:
+                        out[k, 0], out[k, 1], out[k, 2], out[k, 3] = qx, qy, px, py
+        out[k, 4] = best
+
+
+def _grasp_list(part: ConvexPartition, pieces: np.ndarray) -> list[Grasp]:
+    """The least-separation configuration of each piece (cell i, cell j)."""
+    out = np.empty((len(pieces), 5))
+    if len(pieces):
+        _grasps(part.elements, part.cell_start, pieces[:, 0].copy(), pieces[:, 1].copy(), out)
+    return [Grasp((float(a), float(b)), (float(c), float(d)), float(s)) for a, b, c, d, s in out]
 
 
 # --- point location of cells: a bucket grid over the free triangles -----------------------------------------
