@@ -1,0 +1,165 @@
+"""Builds the FastAPI app: routers, error handlers, body-size limit, metrics, and the store/queue lifespan.
+
+``create_app(settings)`` is what ``caging serve`` runs under uvicorn; ``service.export_openapi`` calls it
+to dump the spec (building the app touches no store: that happens at start-up).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from typing import Any
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+from starlette.exceptions import HTTPException as StarletteHTTPException
+
+from service.catalog import Catalog
+from service.errors import ApiError, validation_error
+from service.jobs import JobQueue
+from service.metrics import Metrics, MetricsMiddleware
+from service.routes import health, objects
+from service.settings import Settings
+from service.store import Store
+
+__all__ = ["create_app", "API_VERSION"]
+
+API_VERSION = "1.0.0"
+log = logging.getLogger("caging.app")
+
+_HTTP_CODES = {401: "unauthorized", 404: "not_found", 405: "method_not_allowed", 413: "body_too_large"}
+
+
+class _BodyTooLarge(StarletteHTTPException):
+    """Raised from ``receive`` mid-stream; an HTTPException so FastAPI's body parsing passes it through."""
+
+    def __init__(self, error: ApiError) -> None:
+        super().__init__(error.http_status, error.message)
+        self.api_error = error
+
+
+class BodyLimitMiddleware:
+    """Answers 413 (naming the limit) for a body over ``max_bytes``, by Content-Length or while streaming."""
+
+    def __init__(self, app: Any, max_bytes: int) -> None:
+        self.app = app
+        self.max_bytes = max_bytes
+
+    def _reject(self, size: int | None) -> ApiError:
+        said = f"{size} bytes" if size is not None else "larger"
+        return ApiError(
+            413,
+            "body_too_large",
+            f"the body is {said}, more than the limit of {self.max_bytes} bytes",
+            limit="body_bytes",
+            value=size,
+            maximum=self.max_bytes,
+        )
+
+    async def __call__(self, scope: Any, receive: Any, send: Any) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        for name, value in scope.get("headers", ()):
+            if name == b"content-length":
+                try:
+                    size = int(value)
+                except ValueError:
+                    size = 0
+                if size > self.max_bytes:
+                    await _send_error(self._reject(size), scope, receive, send)
+                    return
+        seen = 0
+        started = False
+
+        async def limited_receive() -> Any:
+            nonlocal seen
+            message = await receive()
+            if message["type"] == "http.request":
+                seen += len(message.get("body", b""))
+                if seen > self.max_bytes:
+                    raise _BodyTooLarge(self._reject(None))
+            return message
+
+        async def tracking_send(message: Any) -> None:
+            nonlocal started
+            started = started or message["type"] == "http.response.start"
+            await send(message)
+
+        try:
+            await self.app(scope, limited_receive, tracking_send)
+        except _BodyTooLarge as exc:
+            if not started:
+                await _send_error(exc.api_error, scope, receive, send)
+
+
+async def _send_error(error: ApiError, scope: Any, receive: Any, send: Any) -> None:
+    await _error_response(error)(scope, receive, send)
+
+
+def _error_response(error: ApiError) -> JSONResponse:
+    return JSONResponse(error.body(), status_code=error.http_status, headers=error.headers)
+
+
+async def _api_error(request: Request, exc: Exception) -> JSONResponse:
+    assert isinstance(exc, ApiError)
+    return _error_response(exc)
+
+
+async def _request_validation_error(request: Request, exc: Exception) -> JSONResponse:
+    assert isinstance(exc, RequestValidationError)
+    return _error_response(validation_error(exc.errors()))
+
+
+async def _http_error(request: Request, exc: Exception) -> JSONResponse:
+    assert isinstance(exc, StarletteHTTPException)
+    error = getattr(exc, "api_error", None)
+    if not isinstance(error, ApiError):
+        code = _HTTP_CODES.get(exc.status_code, "http_error")
+        error = ApiError(exc.status_code, code, str(exc.detail), headers=exc.headers)
+    return _error_response(error)
+
+
+async def _unexpected_error(request: Request, exc: Exception) -> JSONResponse:
+    log.exception("unhandled error on %s %s", request.method, request.url.path, exc_info=exc)
+    return _error_response(ApiError(500, "internal_error", "internal server error"))
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    """The caging API for ``settings`` (default: from the environment)."""
+    settings = settings or Settings()
+    metrics = Metrics()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        store = Store.from_settings(settings)
+        queue = JobQueue(settings, store)
+        app.state.catalog = Catalog(settings, store, queue)
+        metrics.attach(store, queue)
+        try:
+            yield
+        finally:
+            store.close()
+
+    app = FastAPI(
+        title="Two-finger caging service",
+        version=API_VERSION,
+        description=(
+            "Upload a polygonal object once; a worker precomputes its caging graph; then ask fast questions: "
+            "maximal (squeeze) and minimal (stretch) cages, and d+ / d- for batches of finger configurations."
+        ),
+        lifespan=lifespan,
+    )
+    app.state.settings = settings
+    app.state.metrics = metrics
+    app.include_router(health.router)
+    app.include_router(objects.router, prefix="/v1")
+    app.add_exception_handler(ApiError, _api_error)
+    app.add_exception_handler(RequestValidationError, _request_validation_error)
+    app.add_exception_handler(StarletteHTTPException, _http_error)
+    app.add_exception_handler(Exception, _unexpected_error)
+    app.add_middleware(BodyLimitMiddleware, max_bytes=settings.max_body_bytes)
+    app.add_middleware(MetricsMiddleware, metrics=metrics)
+    return app

@@ -1,0 +1,165 @@
+"""The service layer behind the routes: submit objects, report their jobs, answer cages and queries.
+
+Content addressing: an object's id is the SHA-256 of its canonical geometry (``CagingObject.
+canonical_polygons()``: CCW, each polygon from its least vertex, polygons sorted; coordinates hashed as exact
+float64 bytes), its finger radius and ``solver.FORMAT_VERSION``. The same object uploaded twice —
+concurrently or not — has one record, so it is computed once.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import struct
+import time
+from typing import Any
+
+import numpy as np
+
+import solver
+from service.errors import ApiError, solver_error
+from service.jobs import JobQueue
+from service.schemas import ObjectIn
+from service.serialize import cages_json, dumps, parse_configurations, results_json
+from service.settings import Settings
+from service.store import Loaded, ObjectRecord, Store
+
+__all__ = ["object_id", "Catalog"]
+
+
+def object_id(canonical: list[list[list[float]]], finger_radius: float, format_version: int) -> str:
+    """SHA-256 hex of the canonical polygons' float64 bytes, the radius and the solver's format version."""
+    h = hashlib.sha256(b"two-finger-caging/object/v1\0")
+    h.update(struct.pack("<qdq", int(format_version), float(finger_radius) + 0.0, len(canonical)))
+    for polygon in canonical:
+        coords = np.ascontiguousarray(np.asarray(polygon, dtype="<f8") + 0.0)  # -0.0 hashes as 0.0
+        h.update(struct.pack("<q", coords.shape[0]))
+        h.update(coords.tobytes())
+    return h.hexdigest()
+
+
+class Catalog:
+    """Objects as the API sees them, over a ``Store`` and a ``JobQueue``."""
+
+    def __init__(self, settings: Settings, store: Store, queue: JobQueue) -> None:
+        self.settings = settings
+        self.store = store
+        self.queue = queue
+
+    def submit(self, body: ObjectIn) -> ObjectRecord:
+        """Validate an object, store its geometry, and enqueue its job unless it is known already.
+
+        A failed object uploaded again is queued again. Raises ``ApiError`` (422) for invalid geometry or
+        an exceeded limit, before anything is stored or queued.
+        """
+        if len(body.polygons) > self.settings.max_polygons:
+            n = len(body.polygons)
+            raise ApiError(
+                422,
+                "limit_exceeded",
+                f"polygons is {n}, more than the limit of {self.settings.max_polygons}",
+                limit="polygons",
+                value=n,
+                maximum=self.settings.max_polygons,
+            )
+        limit = self.settings.max_vertices
+        try:
+            # The id and the stored geometry are the object as given (normalized); the worker grows it by
+            # the radius again, so growing here only validates (merged components, closed holes, limit).
+            obj = solver.make_object(body.polygons, 0.0, max_vertices=limit)
+            if body.finger_radius > 0:
+                solver.make_object(obj, body.finger_radius, max_vertices=limit)
+        except solver.InvalidObjectError as exc:
+            raise solver_error(exc) from None
+        canonical = obj.canonical_polygons()
+        oid = object_id(canonical, body.finger_radius, solver.FORMAT_VERSION)
+        index = self.store.index
+        record = index.get(oid)
+        if record is None:
+            self.store.put_geometry(oid, canonical, body.finger_radius)
+            now = time.time()
+            fresh = ObjectRecord(
+                object_id=oid,
+                state="queued",
+                n_vertices=sum(len(p) for p in canonical),
+                n_polygons=len(canonical),
+                finger_radius=float(body.finger_radius),
+                created_at=now,
+                updated_at=now,
+                enqueued_at=now,
+            )
+            if index.create(fresh):
+                self.queue.enqueue(oid)
+                return fresh
+            record = index.get(oid)  # a concurrent upload of the same object won the insert
+            if record is None:
+                raise ApiError(409, "conflict", "the object was deleted while it was being uploaded")
+        if record.state == "failed":
+            again = {"state": "queued", "attempts": 0, "error": None, "progress": 0.0, "enqueued_at": time.time()}
+            requeued = index.update(oid, again, {"state": "failed", "updated_at": record.updated_at})
+            if requeued is not None:
+                self.queue.enqueue(oid)
+                return requeued
+        return record
+
+    def record(self, oid: str) -> ObjectRecord:
+        record = self.store.index.get(oid)
+        if record is None:
+            raise ApiError(404, "not_found", f"no object with id {oid!r}")
+        return record
+
+    def ready(self, oid: str) -> Loaded:
+        """The loaded analysis of a ready object; 404 when unknown, 409 (with its status) when not ready."""
+        record = self.record(oid)
+        if record.state != "ready":
+            raise ApiError(
+                409,
+                "not_ready",
+                f"object {oid} is {record.state}" + (f": {record.error}" if record.error else ""),
+                status=record.state,
+                headers={"Retry-After": str(self.settings.retry_after)} if record.state != "failed" else None,
+            )
+        try:
+            return self.store.loaded(oid)
+        except FileNotFoundError:
+            raise ApiError(404, "not_found", f"the artifact of object {oid} is gone") from None
+
+    def cages(self, oid: str, kind: str) -> bytes:
+        """``{"cages": [...]}`` for ``kind`` ``"maximal"`` or ``"minimal"``, serialised once per loaded object."""
+        loaded = self.ready(oid)
+        doc = loaded.rendered.get(kind)
+        if doc is None:
+            cages: list[Any]
+            if kind == "maximal":
+                cages = cages_json(loaded.analysis.maximal_cages, "d_plus")
+            else:
+                cages = cages_json(loaded.analysis.minimal_cages, "d_minus")
+            doc = loaded.rendered[kind] = dumps({"cages": cages})
+        return doc
+
+    def query(self, oid: str, body: bytes, reject_collisions: bool = False) -> bytes:
+        """``{"results": [...]}`` for a ``QueryIn`` body, in request order.
+
+        Configurations in collision get null d values; with ``reject_collisions`` they are a 422 that lists
+        their indices instead.
+        """
+        loaded = self.ready(oid)
+        configs = parse_configurations(body, self.settings.max_batch)
+        try:
+            result = loaded.analysis.query(configs)
+        except solver.InvalidConfigurationError as exc:
+            raise solver_error(exc) from None
+        if reject_collisions:
+            bad = np.flatnonzero(np.asarray(result.in_collision))
+            if bad.size:
+                raise ApiError(
+                    422,
+                    "configuration_in_collision",
+                    f"configuration {int(bad[0])}: a finger is strictly inside the object"
+                    + (f" (and {bad.size - 1} more)" if bad.size > 1 else ""),
+                    indices=bad[:1000].tolist(),
+                )
+        return dumps({"results": results_json(result)})
+
+    def delete(self, oid: str) -> None:
+        if not self.store.delete(oid):
+            raise ApiError(404, "not_found", f"no object with id {oid!r}")

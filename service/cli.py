@@ -1,0 +1,271 @@
+"""The ``caging`` command: ``solve``, ``query``, ``serve`` and ``worker``.
+
+Each subcommand is a ``Command``: a name, a help line, a function that adds its arguments and one that runs
+it. ``COMMANDS`` lists them; a new subcommand is one more entry (``main`` builds the parser from the list).
+Bad input prints one line on stderr and exits with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import logging
+import os
+import signal
+import subprocess
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from pydantic import ValidationError
+
+__all__ = ["Command", "COMMANDS", "main", "CommandError"]
+
+EXIT_BAD_INPUT = 2
+#: Threads of the solver's parallel kernels: read once, when the solver is first imported in a process.
+_SOLVER_THREADS = "NUMBA_NUM_THREADS"
+
+
+class CommandError(Exception):
+    """Bad input to a command: reported on one line, exit status 2."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Command:
+    name: str
+    help: str
+    add_arguments: Callable[[argparse.ArgumentParser], None]
+    run: Callable[[argparse.Namespace], int]
+
+
+# -- solve / query -------------------------------------------------------------------------------------------
+
+
+def _read_json(path: str) -> Any:
+    try:
+        text = sys.stdin.read() if path == "-" else Path(path).read_text()
+    except OSError as exc:
+        raise CommandError(f"cannot read {path}: {exc.strerror or exc}") from None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise CommandError(f"{path} is not valid JSON: {exc}") from None
+
+
+def _validated(model: Any, doc: Any, path: str) -> Any:
+    from service.errors import location, validation_error
+
+    try:
+        return model.model_validate(doc)
+    except ValidationError as exc:
+        err = validation_error(exc.errors(include_url=False, include_input=False), strip=None)
+        first = err.fields["errors"][0] if err.fields.get("errors") else {"loc": [], "msg": err.message}
+        raise CommandError(f"{path}: {location(first['loc'])}: {first['msg']}") from None
+
+
+def _progress() -> tuple[Callable[[float, str], None] | None, Callable[[], None]]:
+    """A tqdm bar on stderr fed by ``analyze(progress=...)``, only when stderr is a terminal."""
+    if not sys.stderr.isatty():
+        return None, lambda: None
+    from tqdm import tqdm
+
+    bar = tqdm(total=100, file=sys.stderr, unit="%", bar_format="{desc:<24} {percentage:3.0f}%|{bar}| {elapsed}")
+
+    def update(fraction: float, stage: str) -> None:
+        bar.set_description_str(stage, refresh=False)
+        bar.n = round(100 * min(1.0, max(0.0, fraction)))
+        bar.refresh()
+
+    return update, bar.close
+
+
+def _analyze(args: argparse.Namespace, *, maximal: bool, minimal: bool) -> Any:
+    import solver
+    from service.schemas import ObjectIn
+
+    obj = _validated(ObjectIn, _read_json(args.object), args.object)
+    progress, close = _progress()
+    try:
+        return solver.analyze(
+            obj.polygons, obj.finger_radius, method=args.method, maximal=maximal, minimal=minimal, progress=progress
+        )
+    except solver.CagingError as exc:
+        raise CommandError(f"{args.object}: {exc}") from None
+    finally:
+        close()
+
+
+def _write(doc: dict[str, Any], out: str | None) -> None:
+    from service.serialize import dumps
+
+    data = dumps(doc) + b"\n"
+    if out is None or out == "-":
+        sys.stdout.buffer.write(data)
+        sys.stdout.flush()
+    else:
+        Path(out).write_bytes(data)
+
+
+def _add_common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("object", metavar="OBJECT.json", help='{"polygons": [[[x, y], ...], ...], "finger_radius": 0}')
+    p.add_argument("--method", choices=("convex", "edges"), default="convex", help="maximal-cage method")
+    p.add_argument("-o", "--output", metavar="OUT.json", help="write here instead of stdout")
+
+
+def _add_solve(p: argparse.ArgumentParser) -> None:
+    _add_common(p)
+    p.add_argument("--no-maximal", action="store_true", help="skip maximal (squeeze) cages")
+    p.add_argument("--no-minimal", action="store_true", help="skip minimal (stretch) cages")
+
+
+def _run_solve(args: argparse.Namespace) -> int:
+    from service.serialize import cages_json
+
+    analysis = _analyze(args, maximal=not args.no_maximal, minimal=not args.no_minimal)
+    doc = {
+        "maximal_cages": cages_json(analysis.maximal_cages, "d_plus"),
+        "minimal_cages": cages_json(analysis.minimal_cages, "d_minus"),
+    }
+    _write(doc, args.output)
+    return 0
+
+
+def _add_query(p: argparse.ArgumentParser) -> None:
+    _add_common(p)
+    p.add_argument("configs", metavar="CONFIGS.json", help='{"configurations": [[[ux, uy], [vx, vy]], ...]}')
+
+
+def _run_query(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    import solver
+    from service.schemas import QueryIn
+    from service.serialize import results_json
+
+    batch = _validated(QueryIn, _read_json(args.configs), args.configs)
+    analysis = _analyze(args, maximal=True, minimal=True)
+    try:
+        result = analysis.query(np.asarray(batch.configurations, dtype=np.float64).reshape(-1, 2, 2))
+    except solver.CagingError as exc:
+        raise CommandError(f"{args.configs}: {exc}") from None
+    _write({"results": results_json(result)}, args.output)
+    return 0
+
+
+# -- serve / worker ------------------------------------------------------------------------------------------
+
+
+def _settings(args: argparse.Namespace) -> Any:
+    """Settings from the environment, with the command-line overrides given."""
+    from service.settings import Settings
+
+    overrides = {k: v for k, v in vars(args).items() if k in Settings.model_fields and v is not None}
+    try:
+        return Settings(**overrides)
+    except ValidationError as exc:
+        raise CommandError(f"bad settings: {exc.errors()[0]['loc']}: {exc.errors()[0]['msg']}") from None
+
+
+def _logging(level: str) -> None:
+    logging.basicConfig(level=level.upper(), format="%(asctime)s %(levelname)s %(name)s[%(process)d]: %(message)s")
+
+
+def _add_serve(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--host", help="bind address (CAGING_HOST, default 127.0.0.1)")
+    p.add_argument("--port", type=int, help="port (CAGING_PORT, default 8000)")
+    p.add_argument("--data-dir", dest="data_dir", type=Path, help="data directory (CAGING_DATA_DIR)")
+    p.add_argument("--workers", type=int, help="worker processes of the embedded worker (CAGING_WORKERS)")
+    p.add_argument("--no-worker", action="store_true", help="embedded mode: do not start the worker")
+
+
+def _run_serve(args: argparse.Namespace) -> int:
+    """The API under uvicorn; in the embedded mode also a worker (a child process, reaping on start)."""
+    settings = _settings(args)
+    _logging(settings.log_level)
+    worker: subprocess.Popen[bytes] | None = None
+    if not settings.scale_out and not args.no_worker:
+        env = dict(os.environ)
+        env.update(
+            CAGING_DATA_DIR=str(settings.data_dir),
+            CAGING_WORKERS=str(settings.workers),
+            CAGING_LOG_LEVEL=settings.log_level,
+        )
+        env.setdefault(_SOLVER_THREADS, str(settings.compute_threads_per_worker))
+        cmd = [sys.executable, "-m", "service.cli", "worker", "--embedded", "--parent-pid", str(os.getpid())]
+        worker = subprocess.Popen(cmd, env=env)
+    # Single queries are microseconds of work: a parallel kernel launch would cost more than it saves.
+    os.environ.setdefault(_SOLVER_THREADS, str(settings.query_threads))
+    import uvicorn
+
+    from service.app import create_app
+
+    try:
+        uvicorn.run(
+            create_app(settings),
+            host=settings.host,
+            port=settings.port,
+            log_level=settings.log_level,
+            access_log=settings.access_log,
+            timeout_graceful_shutdown=5,
+        )
+    finally:
+        if worker is not None:
+            worker.send_signal(signal.SIGTERM)
+            try:
+                worker.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                worker.kill()
+                worker.wait()
+    return 0
+
+
+def _add_worker(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--workers", type=int, help="worker processes (CAGING_WORKERS)")
+    p.add_argument("--data-dir", dest="data_dir", type=Path, help="data directory (CAGING_DATA_DIR)")
+    p.add_argument("--embedded", action="store_true", help="the only worker: re-enqueue all unfinished jobs on start")
+    p.add_argument("--parent-pid", type=int, help="exit when this process exits")
+
+
+def _run_worker(args: argparse.Namespace) -> int:
+    settings = _settings(args)
+    _logging(settings.log_level)
+    os.environ.setdefault(_SOLVER_THREADS, str(settings.compute_threads_per_worker))
+    from service.jobs import run_worker
+
+    run_worker(settings, startup_reap=args.embedded, parent_pid=args.parent_pid)
+    return 0
+
+
+COMMANDS: list[Command] = [
+    Command("solve", "compute the maximal and minimal cages of an object", _add_solve, _run_solve),
+    Command("query", "answer caging queries for finger configurations", _add_query, _run_query),
+    Command("serve", "run the HTTP API (and, in the embedded mode, a worker)", _add_serve, _run_serve),
+    Command("worker", "run job workers (scale-out mode: as many as needed)", _add_worker, _run_worker),
+]
+
+
+def build_parser(commands: Sequence[Command] = COMMANDS) -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="caging", description="Two-finger caging: solver, service and tools.")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for command in commands:
+        p = sub.add_parser(command.name, help=command.help, description=command.help)
+        command.add_arguments(p)
+        p.set_defaults(run=command.run)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.run(args))
+    except CommandError as exc:
+        print(f"caging {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

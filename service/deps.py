@@ -1,0 +1,57 @@
+"""Dependencies injected into the routes, as ``Annotated`` aliases."""
+
+from __future__ import annotations
+
+import hmac
+from typing import Annotated
+
+from fastapi import Depends, Request, Security
+from fastapi.security import APIKeyHeader
+
+from service.catalog import Catalog
+from service.errors import ApiError
+from service.metrics import Metrics
+from service.settings import Settings
+
+__all__ = ["CatalogDep", "SettingsDep", "MetricsDep", "require_api_key"]
+
+
+def get_settings(request: Request) -> Settings:
+    settings: Settings = request.app.state.settings
+    return settings
+
+
+def get_catalog(request: Request) -> Catalog:
+    catalog: Catalog = request.app.state.catalog
+    return catalog
+
+
+def get_metrics(request: Request) -> Metrics:
+    metrics: Metrics = request.app.state.metrics
+    return metrics
+
+
+SettingsDep = Annotated[Settings, Depends(get_settings)]
+CatalogDep = Annotated[Catalog, Depends(get_catalog)]
+MetricsDep = Annotated[Metrics, Depends(get_metrics)]
+
+_api_key_header = APIKeyHeader(
+    name="X-API-Key",
+    auto_error=False,
+    description="Required on every /v1 call when the service has API keys configured (CAGING_API_KEYS).",
+)
+
+
+def require_api_key(settings: SettingsDep, key: Annotated[str | None, Security(_api_key_header)]) -> None:
+    """401 unless no keys are configured or ``X-API-Key`` equals one of them (constant-time, all compared)."""
+    keys = settings.api_key_bytes
+    if not keys:
+        return
+    given = (key or "").encode()
+    ok = False
+    for candidate in keys:
+        ok |= hmac.compare_digest(given, candidate)
+    if not ok:
+        raise ApiError(
+            401, "unauthorized", "a valid X-API-Key header is required", headers={"WWW-Authenticate": "ApiKey"}
+        )

@@ -1,0 +1,151 @@
+"""``/v1/objects``: upload an object, follow its job, read its cages, query configurations, delete it."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+from fastapi import APIRouter, Depends, Query, Request, Response
+from fastapi.concurrency import run_in_threadpool
+
+from service.deps import CatalogDep, SettingsDep, require_api_key
+from service.schemas import (
+    ErrorOut,
+    MaximalCages,
+    MinimalCages,
+    ObjectAccepted,
+    ObjectIn,
+    ObjectStatus,
+    QueryIn,
+    QueryOut,
+)
+from service.store import ObjectRecord
+
+router = APIRouter(
+    prefix="/objects",
+    tags=["objects"],
+    dependencies=[Depends(require_api_key)],
+    strict_content_type=False,
+    responses={401: {"model": ErrorOut, "description": "Missing or invalid X-API-Key"}},
+)
+
+_JSON = "application/json"
+_Responses = dict[int | str, dict[str, Any]]
+_ERR: dict[str, Any] = {"model": ErrorOut}
+_NOT_FOUND: _Responses = {404: {**_ERR, "description": "Unknown object id"}}
+_NOT_READY: _Responses = {409: {**_ERR, "description": "The object is not ready (its status is in the body)"}}
+_BAD_BODY: _Responses = {
+    413: {**_ERR, "description": "The body is over the size limit (the limit is named)"},
+    422: {**_ERR, "description": "Invalid input, or over a limit (what, and where, is in the body)"},
+}
+# Bodies this large are validated off the event loop.
+_INLINE_BODY_BYTES = 64 * 1024
+
+
+def _query_request_body() -> dict[str, Any]:
+    schema = QueryIn.model_json_schema()
+    assert "$defs" not in schema, "QueryIn must stay a flat schema to be inlined"
+    return {"requestBody": {"required": True, "content": {_JSON: {"schema": schema}}}}
+
+
+def _location(object_id: str) -> str:
+    return f"/v1/objects/{object_id}"
+
+
+def _status(record: ObjectRecord) -> ObjectStatus:
+    return ObjectStatus.model_validate(
+        {
+            "object_id": record.object_id,
+            "status": record.state,
+            "progress": record.progress,
+            "stage": record.stage,
+            "n_vertices": record.n_vertices,
+            "n_polygons": record.n_polygons,
+            "finger_radius": record.finger_radius,
+            "attempts": record.attempts,
+            "error": record.error,
+            "counts": record.counts or {},
+            "timings": record.timings or {},
+        }
+    )
+
+
+@router.post(
+    "",
+    status_code=202,
+    response_model=ObjectAccepted,
+    responses={
+        200: {"model": ObjectAccepted, "description": "Already computed: status is ready"},
+        202: {"description": "Accepted: queued or running; Location names the object"},
+        **_BAD_BODY,
+    },
+)
+def create_object(body: ObjectIn, response: Response, catalog: CatalogDep) -> ObjectAccepted:
+    """Upload an object; its id is the hash of its canonical geometry, radius and the solver's format version."""
+    record = catalog.submit(body)
+    response.headers["Location"] = _location(record.object_id)
+    if record.state == "ready":
+        response.status_code = 200
+    return ObjectAccepted(object_id=record.object_id, status=record.state)  # type: ignore[arg-type]
+
+
+@router.get("/{object_id}", response_model=ObjectStatus, responses=_NOT_FOUND)
+async def get_object(object_id: str, response: Response, catalog: CatalogDep, settings: SettingsDep) -> ObjectStatus:
+    """The object's job: status, progress, sizes, error, cage counts and timings; Retry-After while not ready."""
+    record = catalog.record(object_id)
+    if record.state in ("queued", "running"):
+        response.headers["Retry-After"] = str(settings.retry_after)
+    return _status(record)
+
+
+@router.delete("/{object_id}", status_code=204, response_class=Response, responses=_NOT_FOUND)
+def delete_object(object_id: str, catalog: CatalogDep) -> Response:
+    """Forget the object: its record, geometry and artifact (a running job is cancelled)."""
+    catalog.delete(object_id)
+    return Response(status_code=204)
+
+
+def _cages_route(kind: Literal["maximal", "minimal"], model: type) -> None:
+    async def read_cages(object_id: str, catalog: CatalogDep) -> Response:
+        return Response(await run_in_threadpool(catalog.cages, object_id, kind), media_type=_JSON)
+
+    read_cages.__doc__ = (
+        f"The {kind} cages of a ready object: cage id, {'d_plus' if kind == 'maximal' else 'd_minus'}, "
+        "the grasp (u, v, separation) that realises it, and its pieces."
+    )
+    router.add_api_route(
+        f"/{{object_id}}/{kind}-cages",
+        read_cages,
+        methods=["GET"],
+        response_model=model,
+        responses={**_NOT_FOUND, **_NOT_READY},
+        name=f"{kind}_cages",
+    )
+
+
+_cages_route("maximal", MaximalCages)
+_cages_route("minimal", MinimalCages)
+
+
+@router.post(
+    "/{object_id}/queries",
+    response_model=QueryOut,
+    responses={**_NOT_FOUND, **_NOT_READY, **_BAD_BODY},
+    openapi_extra=_query_request_body(),
+)
+async def query_object(
+    object_id: str,
+    request: Request,
+    catalog: CatalogDep,
+    on_collision: Annotated[
+        Literal["report", "reject"],
+        Query(description="report: in_collision=true with null d values; reject: 422 listing the indices"),
+    ] = "report",
+) -> Response:
+    """d+ / d- and cage membership for a batch of configurations ``[[ux, uy], [vx, vy]]``, in request order."""
+    body = await request.body()
+    reject = on_collision == "reject"
+    if len(body) <= _INLINE_BODY_BYTES:
+        result = catalog.query(object_id, body, reject)
+    else:
+        result = await run_in_threadpool(catalog.query, object_id, body, reject)
+    return Response(result, media_type=_JSON)

@@ -1,0 +1,78 @@
+"""Service settings, read from the environment (``CAGING_*``) with pydantic-settings.
+
+Every field is documented in docs/service.md; the defaults run the embedded mode (SQLite index, SqliteHuey
+queue, one local data directory) on 127.0.0.1:8000.
+"""
+
+from __future__ import annotations
+
+import os
+from functools import cached_property
+from pathlib import Path
+from typing import Annotated, Literal
+
+from pydantic import Field, field_validator
+from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
+
+__all__ = ["Settings"]
+
+
+class Settings(BaseSettings):
+    """Configuration of the API, the workers and the store (environment prefix ``CAGING_``)."""
+
+    model_config = SettingsConfigDict(env_prefix="CAGING_", extra="ignore", frozen=True)
+
+    host: str = "127.0.0.1"
+    port: int = Field(default=8000, ge=0, le=65535)
+    data_dir: Path = Path("./data")
+    redis_url: str | None = None
+    redis_prefix: str = Field(default="caging", pattern=r"^[A-Za-z0-9_]+$")
+    artifacts: Literal["directory", "redis"] = "directory"
+    api_keys: Annotated[tuple[str, ...], NoDecode] = ()
+
+    workers: int = Field(default=2, ge=1, le=64)
+    query_threads: int = Field(default=1, ge=1)
+    compute_threads: int | None = Field(default=None, ge=1)
+    method: Literal["convex", "edges"] = "convex"
+    max_vertices: int = Field(default=20_000, ge=3)
+    max_polygons: int = Field(default=1_000, ge=1)
+    max_body_bytes: int = Field(default=16 * 1024 * 1024, ge=1024)
+    max_batch: int = Field(default=100_000, ge=1)
+
+    max_attempts: int = Field(default=3, ge=1)
+    retry_delay: float = Field(default=2.0, ge=0)
+    heartbeat_interval: float = Field(default=2.0, gt=0)
+    heartbeat_timeout: float = Field(default=60.0, gt=0)
+    reaper_interval: float = Field(default=5.0, gt=0)
+    poll_interval: float = Field(default=0.2, gt=0)
+    retry_after: int = Field(default=1, ge=1)
+    cache_size: int = Field(default=32, ge=1)
+    log_level: Literal["critical", "error", "warning", "info", "debug"] = "info"
+    access_log: bool = False
+
+    @field_validator("api_keys", mode="before")
+    @classmethod
+    def _split_keys(cls, value: object) -> object:
+        """``CAGING_API_KEYS`` is a comma-separated list; blanks are dropped."""
+        if isinstance(value, str):
+            return tuple(k.strip() for k in value.split(",") if k.strip())
+        return value
+
+    @field_validator("redis_url", mode="before")
+    @classmethod
+    def _blank_is_unset(cls, value: object) -> object:
+        return None if isinstance(value, str) and not value.strip() else value
+
+    @property
+    def compute_threads_per_worker(self) -> int:
+        """Solver threads per worker process: ``compute_threads``, or the cores shared among the workers."""
+        return self.compute_threads or max(1, (os.cpu_count() or 1) // self.workers)
+
+    @property
+    def scale_out(self) -> bool:
+        """True when a Redis URL is configured: index and queue live in Redis, workers run separately."""
+        return self.redis_url is not None
+
+    @cached_property
+    def api_key_bytes(self) -> tuple[bytes, ...]:
+        return tuple(k.encode() for k in self.api_keys)
