@@ -237,6 +237,8 @@ def _normalize(p: np.ndarray, index: int, scale: float) -> tuple[np.ndarray, np.
     x, y = p[:, 0], p[:, 1]
     area2 = float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
     if abs(area2) <= EPS_REL * scale * scale:
+        if not LinearRing(p).is_simple:
+            return np.ascontiguousarray(p), ids  # _check_simple names the crossing edges
         raise InvalidObjectError("the polygon has zero area", polygon=index)
     if area2 < 0:
         p, ids = p[::-1].copy(), ids[::-1].copy()
