@@ -1,0 +1,103 @@
+"""Solver benchmark: full analysis time and peak memory against n, query throughput, artifact loading.
+
+Each measurement runs in a fresh subprocess (after a warm-up run that compiles the numba kernels), so the
+peak RSS is that of one analysis. Objects are seeded random star-shaped polygons with strong concavity
+(``tests/shapes.random_polygon(n, seed, concavity=0.8)``). Prints markdown tables.
+
+    python bench/bench_solver.py                 # n = 250 .. 5000, every method
+    python bench/bench_solver.py --sizes 1000    # a quick look
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+_CHILD = r"""
+import json, resource, sys, time
+sys.path.insert(0, {tests!r})
+import numpy as np
+import solver
+from shapes import random_polygon
+n, method, maximal, minimal = {n}, {method!r}, {maximal}, {minimal}
+solver.analyze([random_polygon(40, 99, concavity=0.8)], method=method, maximal=maximal, minimal=minimal)
+P = [random_polygon(n, 1, concavity=0.8)]
+base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+t = time.perf_counter()
+res = solver.analyze(P, method=method, maximal=maximal, minimal=minimal)
+elapsed = time.perf_counter() - t
+out = dict(seconds=elapsed, rss_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+           maximal=len(res.maximal_cages), minimal=len(res.minimal_cages))
+if {queries}:
+    C = np.random.default_rng(2).uniform(-1.1, 1.1, (1_000_000, 2, 2))
+    res.query(C[:100])
+    t = time.perf_counter(); res.query(C); out["query_per_s"] = 1e6 / (time.perf_counter() - t)
+    blob = res.to_bytes()
+    t = time.perf_counter(); back = solver.Analysis.from_bytes(blob); back.query(C[:1]); out["load_s"] = time.perf_counter() - t
+    out["artifact_mb"] = len(blob) / 2**20
+print(json.dumps(out))
+"""
+
+
+def run(n: int, method: str, maximal: bool, minimal: bool, queries: bool = False) -> dict:
+    code = _CHILD.format(
+        tests=str(ROOT / "tests"), n=n, method=method, maximal=maximal, minimal=minimal, queries=queries
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=1800)
+    if proc.returncode != 0:
+        return {"error": proc.stderr.strip().splitlines()[-1] if proc.stderr else f"exit {proc.returncode}"}
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[250, 500, 1000, 2000, 5000])
+    ap.add_argument("--skip", nargs="*", default=[], help="skip some of: convex edges stretch both")
+    args = ap.parse_args()
+    print(
+        f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
+    )
+    runs = {
+        "convex": ("convex", True, False),
+        "edges": ("edges", True, False),
+        "stretch": ("convex", False, True),
+        "both": ("convex", True, True),
+    }
+    print("\n| n | work | seconds | growth | peak RSS MB | maximal cages | minimal cages |")
+    print("|---:|---|---:|---:|---:|---:|---:|")
+    for label, (method, mx, mn) in runs.items():
+        if label in args.skip:
+            continue
+        prev = None
+        for n in args.sizes:
+            r = run(n, method, mx, mn)
+            if "error" in r:
+                print(f"| {n} | {label} | error: {r['error']} | | | | |")
+                continue
+            growth = f"{r['seconds'] / prev:.2f}x" if prev else ""
+            prev = r["seconds"]
+            print(
+                f"| {n} | {label} | {r['seconds']:.2f} | {growth} | {r['rss_mb']:.0f} | {r['maximal']} | {r['minimal']} |",
+                flush=True,
+            )
+    print("\n| n | work | queries/s (batch of 1e6) | artifact MB | load + first query s |")
+    print("|---:|---|---:|---:|---:|")
+    for label, (method, mx, mn) in runs.items():
+        if label in args.skip:
+            continue
+        r = run(1000, method, mx, mn, queries=True)
+        if "error" in r:
+            print(f"| 1000 | {label} | error: {r['error']} | | |")
+            continue
+        print(f"| 1000 | {label} | {r['query_per_s']:,.0f} | {r['artifact_mb']:.1f} | {r['load_s']:.3f} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
