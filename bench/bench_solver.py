@@ -40,7 +40,10 @@ if {queries}:
     res.query(C[:100])
     t = time.perf_counter(); res.query(C); out["query_per_s"] = 1e6 / (time.perf_counter() - t)
     blob = res.to_bytes()
-    t = time.perf_counter(); back = solver.Analysis.from_bytes(blob); back.query(C[:1]); out["load_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    back = solver.Analysis.from_bytes(blob)
+    back.query(C[:1])
+    out["load_s"] = time.perf_counter() - t
     out["artifact_mb"] = len(blob) / 2**20
 print(json.dumps(out))
 """
@@ -61,9 +64,7 @@ def main() -> None:
     ap.add_argument("--sizes", type=int, nargs="+", default=[250, 500, 1000, 2000, 5000])
     ap.add_argument("--skip", nargs="*", default=[], help="skip some of: convex edges stretch both")
     args = ap.parse_args()
-    print(
-        f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
-    )
+    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}")
     runs = {
         "convex": ("convex", True, False),
         "edges": ("edges", True, False),
@@ -84,7 +85,8 @@ def main() -> None:
             growth = f"{r['seconds'] / prev:.2f}x" if prev else ""
             prev = r["seconds"]
             print(
-                f"| {n} | {label} | {r['seconds']:.2f} | {growth} | {r['rss_mb']:.0f} | {r['maximal']} | {r['minimal']} |",
+                f"| {n} | {label} | {r['seconds']:.2f} | {growth} | {r['rss_mb']:.0f} "
+                f"| {r['maximal']} | {r['minimal']} |",
                 flush=True,
             )
     print("\n| n | work | queries/s (batch of 1e6) | artifact MB | load + first query s |")
