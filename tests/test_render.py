@@ -1,0 +1,196 @@
+"""SVG pictures (solver.render): the document parses, and holds one element per polygon, cage and query with
+the analysis's own coordinates and values (counts and numbers, not pixels)."""
+
+from __future__ import annotations
+
+import math
+import re
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+from oracle import load_case
+
+import solver
+from solver.region import caging_region
+from solver.render import query_outcome, render_svg
+
+SVG = "{http://www.w3.org/2000/svg}"
+
+
+@pytest.fixture(scope="module")
+def key() -> solver.Analysis:
+    return solver.analyze(load_case("key").polygons)
+
+
+def _parse(svg: str) -> ET.Element:
+    root = ET.fromstring(svg)
+    assert root.tag == f"{SVG}svg"
+    return root
+
+
+def _by_class(root: ET.Element, cls: str) -> list[ET.Element]:
+    return [e for e in root.iter() if cls in (e.get("class") or "").split()]
+
+
+def _pair(text: str | None) -> tuple[float, float]:
+    assert text is not None
+    x, y = text.split(",")
+    return float(x), float(y)
+
+
+def _ends(line: ET.Element) -> tuple[tuple[float, float], tuple[float, float]]:
+    return (
+        (float(line.get("x1", "nan")), float(line.get("y1", "nan"))),
+        (float(line.get("x2", "nan")), float(line.get("y2", "nan"))),
+    )
+
+
+def _path_points(d: str) -> np.ndarray:
+    nums = [float(t) for t in re.findall(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?", d)]
+    return np.array(nums).reshape(-1, 2)
+
+
+def _matrix(transform: str) -> tuple[float, ...]:
+    m = re.fullmatch(r"matrix\(([^)]*)\)", transform)
+    assert m is not None
+    return tuple(float(t) for t in m.group(1).split())
+
+
+def test_one_group_per_cage_with_its_grasp_and_value(key: solver.Analysis) -> None:
+    assert key.counts["maximal_cages"] > 0 and key.counts["minimal_cages"] > 0
+    root = _parse(render_svg(key))
+    for kind, cages, attr, sym in (
+        ("maximal", key.maximal_cages, "data-d-plus", "d⁺"),
+        ("minimal", key.minimal_cages, "data-d-minus", "d⁻"),
+    ):
+        groups = _by_class(root, f"{kind}-cage")
+        assert len(groups) == len(cages)
+        by_id = {int(g.get("data-cage-id", -1)): g for g in groups}
+        assert sorted(by_id) == sorted(c.cage_id for c in cages)
+        for c in cages:
+            g = by_id[c.cage_id]
+            assert g.get("id") == f"{kind}-cage-{c.cage_id}"
+            d = c.d_plus if kind == "maximal" else c.d_minus
+            assert float(g.get(attr, "nan")) == d
+            assert _pair(g.get("data-u")) == c.grasp.u and _pair(g.get("data-v")) == c.grasp.v
+            (line,) = g.iter(f"{SVG}line")
+            assert _ends(line) == (c.grasp.u, c.grasp.v)
+            fingers = [(float(e.get("cx", "nan")), float(e.get("cy", "nan"))) for e in g.iter(f"{SVG}circle")]
+            assert fingers == [c.grasp.u, c.grasp.v]
+            title = g.find(f"{SVG}title")
+            assert title is not None and f"{sym} = {d:.4g}" in (title.text or "")
+        labels = _by_class(root, f"{kind}-label")
+        assert sorted(int(t.get("data-cage-id", -1)) for t in labels) == sorted(c.cage_id for c in cages)
+        for t in labels:
+            cage = next(c for c in cages if c.cage_id == int(t.get("data-cage-id", -1)))
+            d = cage.d_plus if kind == "maximal" else cage.d_minus
+            assert t.text == f"{sym} = {d:.4g}"
+
+
+def test_polygons_are_the_analysed_object(key: solver.Analysis) -> None:
+    root = _parse(render_svg(key))
+    paths = _by_class(root, "polygon")
+    assert len(paths) == key.object.n_polygons
+    for i, p in enumerate(paths):
+        assert p.get("data-polygon") == str(i)
+        np.testing.assert_array_equal(_path_points(p.get("d", "")), key.object.polygons[i])
+
+
+def test_world_transform_puts_everything_inside_the_plot(key: solver.Analysis) -> None:
+    width = 600
+    root = _parse(render_svg(key, width=width))
+    (world,) = _by_class(root, "world")
+    a, b, c, d, e, f = _matrix(world.get("transform", ""))
+    assert b == c == 0 and a > 0 and d == -a  # uniform scale, y up
+    assert float(root.get("data-scale", "nan")) == a
+    height = float(root.get("height", "nan"))
+    pts = np.concatenate([key.object.vertices] + [np.array([g.u, g.v]) for g in _grasps(key)])
+    px, py = a * pts[:, 0] + e, d * pts[:, 1] + f
+    assert px.min() > 0 and px.max() < width and py.min() > 0 and py.max() < height
+    # the longer side of the drawn box spans the plot width less the margins, up to the 8 % padding
+    span = max(np.ptp(px), np.ptp(py))
+    assert span == pytest.approx((width - 32) / 1.08, rel=1e-9)
+
+
+def _grasps(a: solver.Analysis) -> list[solver.Grasp]:
+    return [c.grasp for c in a.maximal_cages] + [c.grasp for c in a.minimal_cages]
+
+
+def test_queries_coloured_by_their_result(key: solver.Analysis) -> None:
+    case = load_case("key")
+    inside = [[[0.1, 0.6], [2.0, 2.0]]]  # u in the bow's wall
+    configs = np.concatenate([case.configurations, inside])
+    q = key.query(configs)
+    flags = zip(q.in_collision, q.squeeze_caged, q.stretch_caged, strict=True)
+    expected = [query_outcome(bool(c), bool(s), bool(t)) for c, s, t in flags]
+    assert {"free", "squeeze", "stretch", "collision"} <= set(expected)
+    root = _parse(render_svg(key, queries=configs))
+    groups = _by_class(root, "query")
+    assert [g.get("data-result") for g in groups] == expected
+    assert [int(g.get("data-index", -1)) for g in groups] == list(range(len(configs)))
+    for g, (u, v) in zip(groups, configs, strict=True):
+        assert expected[int(g.get("data-index", -1))] in (g.get("class") or "").split()
+        (line,) = g.iter(f"{SVG}line")
+        assert _ends(line) == (tuple(u), tuple(v))
+    legend = {e.get("data-key"): e for e in _by_class(root, "legend-entry")}
+    for res in set(expected):
+        text = "".join(legend[res].itertext())
+        assert text.endswith(f": {expected.count(res)}")
+
+
+def test_legend_counts_cages(key: solver.Analysis) -> None:
+    root = _parse(render_svg(key))
+    legend = {e.get("data-key"): "".join(e.itertext()) for e in _by_class(root, "legend-entry")}
+    assert legend["maximal"].endswith(f": {key.counts['maximal_cages']}")
+    assert legend["minimal"].endswith(f": {key.counts['minimal_cages']}")
+    assert "squeeze" not in legend and "u" not in legend  # no region, no queries: no entries for them
+
+
+def test_switches_and_escaping(key: solver.Analysis) -> None:
+    root = _parse(render_svg(key, maximal=False, labels=False, title='cages <of> "key" & co'))
+    assert _by_class(root, "maximal-cage") == []
+    assert len(_by_class(root, "minimal-cage")) == key.counts["minimal_cages"]
+    assert _by_class(root, "label") == []
+    title = root.find(f"{SVG}title")
+    assert title is not None and title.text == 'cages <of> "key" & co'
+
+
+def test_caging_region_drawn_with_its_pieces(key: solver.Analysis) -> None:
+    region = caging_region(key, (0.3, 0.3), resolution=48)
+    assert region.exact_squeeze and region.stretch
+    root = _parse(render_svg(key, region=region))
+    (g,) = _by_class(root, "caging-region")
+    assert _pair(g.get("data-u")) == region.u and g.get("data-exact-squeeze") == "true"
+    squeeze = _by_class(g, "squeeze-region")
+    stretch = _by_class(g, "stretch-region")
+    assert [(int(p.get("data-cage-id", -1)), float(p.get("data-d-plus", "nan"))) for p in squeeze] == [
+        (p.cage_id, p.value) for p in region.exact_squeeze
+    ]
+    assert [(int(p.get("data-cage-id", -1)), float(p.get("data-d-minus", "nan"))) for p in stretch] == [
+        (p.cage_id, p.value) for p in region.stretch
+    ]
+    for path, piece in zip(squeeze, region.exact_squeeze, strict=True):
+        n = sum(len(ring) - 1 for poly in piece.polygons() for ring in poly)
+        assert len(_path_points(path.get("d", ""))) == n
+    (u,) = _by_class(root, "first-finger")
+    assert (float(u.get("cx", "nan")), float(u.get("cy", "nan"))) == region.u
+
+
+def test_disc_fingers_and_no_cages() -> None:
+    a = solver.analyze([[[0, 0], [1, 0], [1, 1], [0, 1]]], finger_radius=0.1)
+    assert a.counts == {"maximal_cages": 0, "minimal_cages": 0}
+    root = _parse(render_svg(a))
+    assert root.get("data-finger-radius") == "0.1"
+    assert _by_class(root, "maximal-cage") == [] and _by_class(root, "minimal-cage") == []
+    legend = {e.get("data-key"): "".join(e.itertext()) for e in _by_class(root, "legend-entry")}
+    assert "finger radius 0.1" in legend["object"]
+    (poly,) = _by_class(root, "polygon")
+    pts = _path_points(poly.get("d", ""))
+    assert len(pts) == len(a.object.polygons[0]) > 4  # the grown square has rounded corners
+    assert math.isclose(pts[:, 0].max(), 1.1, rel_tol=1e-12)
+
+
+def test_bad_queries_are_a_configuration_error(key: solver.Analysis) -> None:
+    with pytest.raises(solver.InvalidConfigurationError):
+        render_svg(key, queries=[[0, 0], [1, 1]])
