@@ -9,6 +9,7 @@ concurrently or not — has one record, so it is computed once.
 from __future__ import annotations
 
 import hashlib
+import re
 import struct
 import time
 from typing import Any
@@ -24,6 +25,8 @@ from service.settings import Settings
 from service.store import Loaded, ObjectRecord, Store
 
 __all__ = ["object_id", "Catalog"]
+
+_OBJECT_ID = re.compile(r"[0-9a-f]{64}")
 
 
 def object_id(canonical: list[list[list[float]]], finger_radius: float, format_version: int) -> str:
@@ -102,7 +105,7 @@ class Catalog:
         return record
 
     def record(self, oid: str) -> ObjectRecord:
-        record = self.store.index.get(oid)
+        record = self.store.index.get(oid) if _OBJECT_ID.fullmatch(oid) else None
         if record is None:
             raise ApiError(404, "not_found", f"no object with id {oid!r}")
         return record
@@ -161,5 +164,5 @@ class Catalog:
         return dumps({"results": results_json(result)})
 
     def delete(self, oid: str) -> None:
-        if not self.store.delete(oid):
+        if not _OBJECT_ID.fullmatch(oid) or not self.store.delete(oid):
             raise ApiError(404, "not_found", f"no object with id {oid!r}")

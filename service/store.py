@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import mmap
 import os
+import re
 import sqlite3
 import tempfile
 import threading
@@ -45,6 +46,7 @@ __all__ = [
 ]
 
 STATES = ("queued", "running", "ready", "failed")
+_BLOB_KEY = re.compile(r"[0-9a-f]{64}\.[a-z]+(\.[a-z]+)?")
 ACTIVE_STATES = ("queued", "running")
 
 
@@ -297,6 +299,8 @@ class DirectoryBlobs(Blobs):
         root.mkdir(parents=True, exist_ok=True)
 
     def _path(self, key: str) -> Path:
+        if not _BLOB_KEY.fullmatch(key):
+            raise ValueError(f"not a blob key: {key!r}")
         return self.root / key[:2] / key
 
     def put(self, key: str, data: bytes) -> None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 from fastapi import APIRouter, Response
 from fastapi.concurrency import run_in_threadpool
 
-from service.deps import CatalogDep, MetricsDep
+from service.deps import CatalogDep, MetricsDep, SettingsDep
 from service.metrics import CONTENT_TYPE_LATEST
 from service.schemas import Health, Readiness
 
@@ -19,7 +19,7 @@ async def healthz() -> Health:
 
 
 @router.get("/readyz", response_model=Readiness, responses={503: {"model": Readiness}})
-async def readyz(catalog: CatalogDep, response: Response) -> Readiness:
+async def readyz(catalog: CatalogDep, settings: SettingsDep, response: Response) -> Readiness:
     """The store (index and blobs) and the queue answer; 503 naming the failing check otherwise."""
 
     def check() -> dict[str, str]:
@@ -36,7 +36,7 @@ async def readyz(catalog: CatalogDep, response: Response) -> Readiness:
     ok = all(v == "ok" for v in checks.values())
     if not ok:
         response.status_code = 503
-        response.headers["Retry-After"] = "5"
+        response.headers["Retry-After"] = str(settings.retry_after)
     return Readiness(status="ok" if ok else "unavailable", checks=checks)
 
 

@@ -21,11 +21,14 @@ from service.schemas import (
 from service.store import ObjectRecord
 
 router = APIRouter(
-    prefix="/objects",
+    prefix="/v1/objects",
     tags=["objects"],
     dependencies=[Depends(require_api_key)],
     strict_content_type=False,
-    responses={401: {"model": ErrorOut, "description": "Missing or invalid X-API-Key"}},
+    responses={
+        401: {"model": ErrorOut, "description": "Missing or invalid X-API-Key"},
+        422: {"model": ErrorOut, "description": "Invalid input (what, and where, is in the body)"},
+    },
 )
 
 _JSON = "application/json"
@@ -35,7 +38,7 @@ _NOT_FOUND: _Responses = {404: {**_ERR, "description": "Unknown object id"}}
 _NOT_READY: _Responses = {409: {**_ERR, "description": "The object is not ready (its status is in the body)"}}
 _BAD_BODY: _Responses = {
     413: {**_ERR, "description": "The body is over the size limit (the limit is named)"},
-    422: {**_ERR, "description": "Invalid input, or over a limit (what, and where, is in the body)"},
+    422: {**_ERR, "description": "Invalid input, or over a limit (what, and where, is named in the body)"},
 }
 # Bodies this large are validated off the event loop.
 _INLINE_BODY_BYTES = 64 * 1024

@@ -1,0 +1,365 @@
+"""The Python SDK of the caging service: ``CagingClient`` (sync) and ``AsyncCagingClient`` over httpx.
+
+Both share the pydantic schemas of the server (``service.schemas``; no FastAPI import) and one definition of
+every operation: an operation is a generator that yields requests and pauses and receives responses, and
+each client only drives it with its own I/O. Requests are retried with exponential backoff (and jitter) on
+connection errors, 429 and 503, honouring ``Retry-After``.
+
+>>> with CagingClient("http://127.0.0.1:8000") as client:            # doctest: +SKIP
+...     oid = client.upload([[[0, 0], [3, 0], [3, 1], [0, 1]]]).object_id
+...     client.wait_ready(oid, timeout=60)
+...     answers = client.query(oid, np.array([[[0.5, 1.5], [2.5, 1.5]]]))
+...     answers.d_plus
+"""
+
+from __future__ import annotations
+
+import asyncio
+import dataclasses
+import email.utils
+import random
+import time
+from collections.abc import Callable, Coroutine, Generator
+from typing import Any, ClassVar, Concatenate, ParamSpec, TypeVar
+
+import httpx
+import numpy as np
+import orjson
+from pydantic import ValidationError
+
+from service.schemas import (
+    ErrorOut,
+    MaximalCage,
+    MaximalCages,
+    MinimalCage,
+    MinimalCages,
+    ObjectAccepted,
+    ObjectStatus,
+    QueryOut,
+    Readiness,
+)
+
+__all__ = ["CagingClient", "AsyncCagingClient", "CagingAPIError", "ObjectFailed", "QueryAnswers"]
+
+P = ParamSpec("P")
+T = TypeVar("T")
+
+_RETRY_STATUS = {429, 503}
+_MAX_RETRY_AFTER = 60.0
+
+
+class CagingAPIError(Exception):
+    """The service answered with an error: ``status``, the stable ``code``, and the body's details."""
+
+    def __init__(self, status: int, code: str, message: str, details: dict[str, Any] | None = None) -> None:
+        super().__init__(f"{status} {code}: {message}")
+        self.status = status
+        self.code = code
+        self.message = message
+        self.details = details or {}
+
+
+class ObjectFailed(Exception):
+    """``wait_ready``: the object's job ended ``failed``; ``status.error`` says why."""
+
+    def __init__(self, status: ObjectStatus) -> None:
+        super().__init__(f"object {status.object_id} failed: {status.error}")
+        self.status = status
+
+
+@dataclasses.dataclass(frozen=True)
+class QueryAnswers:
+    """Answers as numpy arrays in request order: NaN d values and cage id -1 where they do not apply."""
+
+    separation: np.ndarray
+    in_collision: np.ndarray
+    d_plus: np.ndarray
+    squeeze_caged: np.ndarray
+    maximal_cage_id: np.ndarray
+    d_minus: np.ndarray
+    stretch_caged: np.ndarray
+    minimal_cage_id: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.separation.shape[0])
+
+    @classmethod
+    def from_response(cls, out: QueryOut) -> QueryAnswers:
+        rows = out.results
+        n = len(rows)
+
+        def column(name: str, dtype: Any, missing: Any = None) -> np.ndarray:
+            values = (getattr(r, name) for r in rows)
+            if missing is not None:
+                values = (missing if x is None else x for x in values)
+            return np.fromiter(values, dtype=dtype, count=n)
+
+        return cls(
+            separation=column("separation", np.float64),
+            in_collision=column("in_collision", np.bool_),
+            d_plus=column("d_plus", np.float64, np.nan),
+            squeeze_caged=column("squeeze_caged", np.bool_),
+            maximal_cage_id=column("maximal_cage_id", np.int64, -1),
+            d_minus=column("d_minus", np.float64, np.nan),
+            stretch_caged=column("stretch_caged", np.bool_),
+            minimal_cage_id=column("minimal_cage_id", np.int64, -1),
+        )
+
+
+@dataclasses.dataclass(frozen=True)
+class _Pause:
+    seconds: float
+
+
+_Step = httpx.Request | _Pause
+_Op = Generator[_Step, Any, T]
+
+
+def _retry_after(response: httpx.Response) -> float | None:
+    """Seconds from a ``Retry-After`` header (delta-seconds or an HTTP date), capped; None when absent."""
+    value = response.headers.get("retry-after")
+    if not value:
+        return None
+    try:
+        seconds = float(value)
+    except ValueError:
+        try:
+            seconds = email.utils.parsedate_to_datetime(value).timestamp() - time.time()
+        except (TypeError, ValueError):
+            return None
+    return min(max(seconds, 0.0), _MAX_RETRY_AFTER)
+
+
+def _error(response: httpx.Response) -> CagingAPIError:
+    try:
+        detail = ErrorOut.model_validate_json(response.content).error
+        return CagingAPIError(response.status_code, detail.code, detail.message, detail.model_dump())
+    except ValidationError:
+        return CagingAPIError(response.status_code, "http_error", response.text[:500] or response.reason_phrase)
+
+
+def _configurations(configs: Any) -> np.ndarray:
+    arr = np.asarray(configs, dtype=np.float64)
+    if arr.ndim == 2 and arr.shape == (2, 2):
+        arr = arr[None]
+    if arr.ndim != 3 or arr.shape[1:] != (2, 2):
+        raise ValueError(f"configurations must have shape (N, 2, 2) as [[[ux, uy], [vx, vy]], ...], got {arr.shape}")
+    return arr
+
+
+class _Operations:
+    """Every API call, written once as a generator over requests; subclasses drive it sync or async."""
+
+    _http: httpx.Client | httpx.AsyncClient
+    _http_class: ClassVar[type[httpx.Client] | type[httpx.AsyncClient]]
+
+    def __init__(
+        self,
+        base_url: str = "http://127.0.0.1:8000",
+        *,
+        api_key: str | None = None,
+        timeout: float = 30.0,
+        retries: int = 5,
+        backoff: float = 0.2,
+        max_backoff: float = 10.0,
+        poll_interval: float = 0.2,
+        transport: Any = None,
+    ) -> None:
+        """``retries`` retries on connection errors, 429 and 503, after ``Retry-After`` or an exponential
+        backoff from ``backoff`` up to ``max_backoff`` seconds; ``transport`` goes to httpx."""
+        self.retries = retries
+        self.backoff = backoff
+        self.max_backoff = max_backoff
+        self.poll_interval = poll_interval
+        self._http = self._http_class(
+            base_url=base_url, headers=self._headers(api_key), timeout=timeout, transport=transport
+        )
+
+    @staticmethod
+    def _headers(api_key: str | None) -> dict[str, str]:
+        headers = {"Accept": "application/json", "User-Agent": "caging-sdk/1"}
+        if api_key:
+            headers["X-API-Key"] = api_key
+        return headers
+
+    def _delay(self, attempt: int, response: httpx.Response | None = None) -> float:
+        hinted = _retry_after(response) if response is not None else None
+        if hinted is not None:
+            return hinted
+        return min(self.max_backoff, self.backoff * 2**attempt) * random.uniform(0.5, 1.0)
+
+    def _call(self, method: str, path: str, body: bytes | None = None) -> _Op[httpx.Response]:
+        """One request with retries; raises ``CagingAPIError`` for an error status."""
+        headers = {"Content-Type": "application/json"} if body is not None else None
+        request = self._http.build_request(method, path, content=body, headers=headers)
+        attempt = 0
+        while True:
+            outcome = yield request
+            retryable = isinstance(outcome, httpx.TransportError) or (
+                isinstance(outcome, httpx.Response) and outcome.status_code in _RETRY_STATUS
+            )
+            if retryable and attempt < self.retries:
+                yield _Pause(self._delay(attempt, outcome if isinstance(outcome, httpx.Response) else None))
+                attempt += 1
+                continue
+            if isinstance(outcome, BaseException):
+                raise outcome
+            if outcome.status_code >= 400:
+                raise _error(outcome)
+            return outcome
+
+    def _op_upload(self, polygons: Any, finger_radius: float = 0.0) -> _Op[ObjectAccepted]:
+        """Upload an object (polygons as nested lists or arrays); its id and status (queued, running or ready)."""
+        doc = {"polygons": [np.asarray(p, dtype=np.float64) for p in polygons], "finger_radius": float(finger_radius)}
+        response = yield from self._call("POST", "/v1/objects", orjson.dumps(doc, option=orjson.OPT_SERIALIZE_NUMPY))
+        return ObjectAccepted.model_validate_json(response.content)
+
+    def _op_status(self, object_id: str) -> _Op[ObjectStatus]:
+        """The object's job: status, progress, sizes, error, cage counts, timings."""
+        response = yield from self._call("GET", f"/v1/objects/{object_id}")
+        return ObjectStatus.model_validate_json(response.content)
+
+    def _op_wait_ready(self, object_id: str, timeout: float = 300.0) -> _Op[ObjectStatus]:
+        """Poll until the object is ready; ``ObjectFailed`` if its job failed, ``TimeoutError`` after ``timeout``."""
+        deadline = time.monotonic() + timeout
+        while True:
+            status = yield from self._op_status(object_id)
+            if status.status == "ready":
+                return status
+            if status.status == "failed":
+                raise ObjectFailed(status)
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                raise TimeoutError(f"object {object_id} still {status.status} after {timeout:g}s")
+            yield _Pause(min(self.poll_interval, remaining))
+
+    def _op_maximal_cages(self, object_id: str) -> _Op[list[MaximalCage]]:
+        """The maximal (squeeze) cages of a ready object."""
+        response = yield from self._call("GET", f"/v1/objects/{object_id}/maximal-cages")
+        return MaximalCages.model_validate_json(response.content).cages
+
+    def _op_minimal_cages(self, object_id: str) -> _Op[list[MinimalCage]]:
+        """The minimal (stretch) cages of a ready object."""
+        response = yield from self._call("GET", f"/v1/objects/{object_id}/minimal-cages")
+        return MinimalCages.model_validate_json(response.content).cages
+
+    def _op_query(self, object_id: str, configs: Any) -> _Op[QueryAnswers]:
+        """Answer configurations (array-like of shape (N, 2, 2)); numpy arrays in request order."""
+        body = orjson.dumps({"configurations": _configurations(configs)}, option=orjson.OPT_SERIALIZE_NUMPY)
+        response = yield from self._call("POST", f"/v1/objects/{object_id}/queries", body)
+        return QueryAnswers.from_response(QueryOut.model_validate_json(response.content))
+
+    def _op_delete(self, object_id: str) -> _Op[None]:
+        """Delete the object (record, geometry and artifact)."""
+        yield from self._call("DELETE", f"/v1/objects/{object_id}")
+
+    def _op_ready(self) -> _Op[Readiness]:
+        """``/readyz``: whether the service's store and queue answer."""
+        response = yield from self._call("GET", "/readyz")
+        return Readiness.model_validate_json(response.content)
+
+
+def _named(method: Any, op: Callable[..., Any]) -> None:
+    method.__name__ = op.__name__.removeprefix("_op_")
+    method.__qualname__ = method.__name__
+    method.__doc__ = op.__doc__
+
+
+def _sync(op: Callable[Concatenate[Any, P], _Op[T]]) -> Callable[Concatenate[CagingClient, P], T]:
+    def method(self: CagingClient, *args: P.args, **kwargs: P.kwargs) -> T:
+        return self._drive(op(self, *args, **kwargs))
+
+    _named(method, op)
+    return method
+
+
+def _async(
+    op: Callable[Concatenate[Any, P], _Op[T]],
+) -> Callable[Concatenate[AsyncCagingClient, P], Coroutine[Any, Any, T]]:
+    async def method(self: AsyncCagingClient, *args: P.args, **kwargs: P.kwargs) -> T:
+        return await self._drive(op(self, *args, **kwargs))
+
+    _named(method, op)
+    return method
+
+
+class CagingClient(_Operations):
+    """Synchronous client (httpx.Client underneath)."""
+
+    _http: httpx.Client
+    _http_class = httpx.Client
+
+    def _drive(self, op: _Op[T]) -> T:
+        outcome: Any = None
+        while True:
+            try:
+                step = op.send(outcome)
+            except StopIteration as stop:
+                return stop.value  # type: ignore[no-any-return]
+            if isinstance(step, _Pause):
+                time.sleep(step.seconds)
+                outcome = None
+                continue
+            try:
+                outcome = self._http.send(step)
+            except httpx.TransportError as exc:
+                outcome = exc
+
+    upload = _sync(_Operations._op_upload)
+    status = _sync(_Operations._op_status)
+    wait_ready = _sync(_Operations._op_wait_ready)
+    maximal_cages = _sync(_Operations._op_maximal_cages)
+    minimal_cages = _sync(_Operations._op_minimal_cages)
+    query = _sync(_Operations._op_query)
+    delete = _sync(_Operations._op_delete)
+    ready = _sync(_Operations._op_ready)
+
+    def close(self) -> None:
+        self._http.close()
+
+    def __enter__(self) -> CagingClient:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+class AsyncCagingClient(_Operations):
+    """Asynchronous client (asyncio); the same methods as ``CagingClient``, awaited."""
+
+    _http: httpx.AsyncClient
+    _http_class = httpx.AsyncClient
+
+    async def _drive(self, op: _Op[T]) -> T:
+        outcome: Any = None
+        while True:
+            try:
+                step = op.send(outcome)
+            except StopIteration as stop:
+                return stop.value  # type: ignore[no-any-return]
+            if isinstance(step, _Pause):
+                await asyncio.sleep(step.seconds)
+                outcome = None
+                continue
+            try:
+                outcome = await self._http.send(step)
+            except httpx.TransportError as exc:
+                outcome = exc
+
+    upload = _async(_Operations._op_upload)
+    status = _async(_Operations._op_status)
+    wait_ready = _async(_Operations._op_wait_ready)
+    maximal_cages = _async(_Operations._op_maximal_cages)
+    minimal_cages = _async(_Operations._op_minimal_cages)
+    query = _async(_Operations._op_query)
+    delete = _async(_Operations._op_delete)
+    ready = _async(_Operations._op_ready)
+
+    async def aclose(self) -> None:
+        await self._http.aclose()
+
+    async def __aenter__(self) -> AsyncCagingClient:
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await self.aclose()
