@@ -9,6 +9,7 @@ grasp) so that ids do not depend on how a method numbers its pieces.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -117,7 +118,7 @@ def make_cages(
     pieces: np.ndarray,
     grasps: list[Grasp],
     squeeze: bool,
-) -> list[MaximalCage] | list[MinimalCage]:
+) -> list[Any]:
     """Cage records from :func:`form_cages` groups; ``pieces`` maps a piece index to its element pair."""
     cls = MaximalCage if squeeze else MinimalCage
     return [

@@ -297,7 +297,7 @@ def _grow(
     quad_segs = max(1, math.ceil((math.pi / 4) / math.acos(1 - arc_tolerance)))
     grown = shapely.union_all([Polygon(p).buffer(radius, quad_segs=quad_segs) for p, _ in polys])
     parts = list(grown.geoms) if isinstance(grown, MultiPolygon) else [grown]
-    out = []
+    out: list[tuple[np.ndarray, np.ndarray]] = []
     for part in parts:
         if len(part.interiors):
             raise InvalidObjectError(
