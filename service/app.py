@@ -116,6 +116,8 @@ async def _request_validation_error(request: Request, exc: Exception) -> JSONRes
 async def _http_error(request: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, StarletteHTTPException)
     error = getattr(exc, "api_error", None)
+    if exc.status_code == 400:  # the framework could not decode the body (e.g. not UTF-8)
+        error = ApiError(422, "malformed_json", f"the body is not valid JSON: {exc.detail}")
     if not isinstance(error, ApiError):
         code = _HTTP_CODES.get(exc.status_code, "http_error")
         error = ApiError(exc.status_code, code, str(exc.detail), headers=exc.headers)

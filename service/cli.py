@@ -12,6 +12,7 @@ import dataclasses
 import json
 import logging
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -71,7 +72,9 @@ def _progress() -> tuple[Callable[[float, str], None] | None, Callable[[], None]
         return None, lambda: None
     from tqdm import tqdm
 
-    bar = tqdm(total=100, file=sys.stderr, unit="%", bar_format="{desc:<24} {percentage:3.0f}%|{bar}| {elapsed}")
+    size = shutil.get_terminal_size()  # 80x24 where the terminal reports no size (tqdm would draw nothing)
+    bar_format = "{desc:<24} {percentage:3.0f}%|{bar}| {elapsed}"
+    bar = tqdm(total=100, file=sys.stderr, ncols=size.columns, nrows=size.lines, bar_format=bar_format)
 
     def update(fraction: float, stage: str) -> None:
         bar.set_description_str(stage, refresh=False)

@@ -35,6 +35,7 @@ from service.store import ACTIVE_STATES, ObjectRecord, Store
 __all__ = ["JsonSerializer", "JobCancelled", "JobQueue", "run_worker"]
 
 log = logging.getLogger("caging.jobs")
+_MAX_ERROR_CHARS = 2000
 
 
 class JsonSerializer(Serializer):
@@ -222,7 +223,7 @@ class JobQueue:
     def _failed(self, rec: ObjectRecord, exc: Exception) -> None:
         import solver
 
-        message = str(exc) or type(exc).__name__
+        message = (str(exc) or type(exc).__name__)[:_MAX_ERROR_CHARS]
         mine = {"token": rec.token}
         if isinstance(exc, solver.CagingError) or rec.attempts >= self.settings.max_attempts:
             log.warning("job %s failed: %s", rec.object_id, message)

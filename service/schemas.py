@@ -47,7 +47,7 @@ class _Model(BaseModel):
 class ObjectIn(_Model):
     """An object to analyse: k >= 1 disjoint simple polygons (vertex lists, not closed) and a finger radius."""
 
-    polygons: list[list[Point]] = Field(min_length=1)
+    polygons: list[Annotated[list[Point], Field(min_length=3)]] = Field(min_length=1)
     finger_radius: Coordinate = Field(0.0, ge=0.0)
 
 
