@@ -28,6 +28,7 @@ __all__ = [
     "CagingRegion",
     "RegionPiece",
     "caging_region",
+    "default_bounds",
     "DEFAULT_RESOLUTION",
     "MAX_RESOLUTION",
     "DEFAULT_ARC_TOLERANCE_REL",
@@ -185,8 +186,8 @@ def caging_region(
     resolution : int
         Raster cells along the longer side of ``bounds`` (2 … MAX_RESOLUTION); cells are square.
     bounds : (xmin, ymin, xmax, ymax), optional
-        The area to rasterize; default the object's bounding box grown by DEFAULT_MARGIN of its longer side,
-        and grown further to contain ``u``. The raster is centred on it and may overhang it by under a cell.
+        The area to rasterize; default :func:`default_bounds`, grown further to contain ``u``. The raster is
+        centred on it and may overhang it by under a cell.
     exact : bool
         Also build the exact squeeze region when ``analysis.method == "convex"``.
     arc_tolerance : float, optional
@@ -374,11 +375,16 @@ def _scale(analysis: Analysis) -> float:
     return float(math.hypot(x1 - x0, y1 - y0))
 
 
+def default_bounds(analysis: Analysis) -> tuple[float, float, float, float]:
+    """The object's surroundings: its bounding box grown by DEFAULT_MARGIN of its longer side per side."""
+    x0, y0, x1, y1 = analysis.object.bounds
+    m = DEFAULT_MARGIN * max(x1 - x0, y1 - y0)
+    return x0 - m, y0 - m, x1 + m, y1 + m
+
+
 def _bounds(analysis: Analysis, u: np.ndarray, bounds: Sequence[float] | None) -> tuple[float, float, float, float]:
     if bounds is None:
-        x0, y0, x1, y1 = analysis.object.bounds
-        m = DEFAULT_MARGIN * max(x1 - x0, y1 - y0)
-        x0, y0, x1, y1 = x0 - m, y0 - m, x1 + m, y1 + m
+        x0, y0, x1, y1 = default_bounds(analysis)
         pad = 0.05 * max(x1 - x0, y1 - y0)
         return (
             min(x0, float(u[0]) - pad),

@@ -10,17 +10,15 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
-from typing import TYPE_CHECKING, Any
+from typing import Any
 from xml.sax.saxutils import escape, quoteattr
 
 import numpy as np
 from shapely.geometry import MultiPolygon, Polygon
 
+from .analysis import Analysis
 from .errors import InvalidConfigurationError
-
-if TYPE_CHECKING:
-    from .analysis import Analysis
-    from .region import CagingRegion
+from .region import CagingRegion, default_bounds
 
 __all__ = ["render_svg", "COLORS", "query_outcome"]
 
@@ -41,7 +39,7 @@ COLORS: dict[str, str] = {
 _LEGEND_WIDTH = 230
 _LEGEND_ROW = 18
 _MARGIN = 16
-_PAD = 1.08  # the plotted box is the points' bounding box grown by 8 %
+_PAD = 1.02  # the plotted box is the points' bounding box grown by 2 %
 _FINGER_PX = 3.5
 _FONT_PX = 11
 
@@ -107,7 +105,8 @@ def render_svg(
             for c, s, t in zip(q.in_collision, q.squeeze_caged, q.stretch_caged, strict=True)
         ]
 
-    pts = [obj.vertices]
+    x0, y0, x1, y1 = default_bounds(analysis)  # room for the default caging regions
+    pts = [obj.vertices, np.array([[x0, y0], [x1, y1]])]
     for g in [c.grasp for c in max_cages] + [c.grasp for c in min_cages]:
         pts.append(np.array([g.u, g.v], dtype=np.float64))
     if configs is not None and len(configs):

@@ -12,7 +12,7 @@ import pytest
 from oracle import load_case
 
 import solver
-from solver.region import caging_region
+from solver.region import caging_region, default_bounds
 from solver.render import query_outcome, render_svg
 
 SVG = "{http://www.w3.org/2000/svg}"
@@ -108,9 +108,10 @@ def test_world_transform_puts_everything_inside_the_plot(key: solver.Analysis) -
     pts = np.concatenate([key.object.vertices] + [np.array([g.u, g.v]) for g in _grasps(key)])
     px, py = a * pts[:, 0] + e, d * pts[:, 1] + f
     assert px.min() > 0 and px.max() < width and py.min() > 0 and py.max() < height
-    # the longer side of the drawn box spans the plot width less the margins, up to the 8 % padding
-    span = max(np.ptp(px), np.ptp(py))
-    assert span == pytest.approx((width - 32) / 1.08, rel=1e-9)
+    # the object's surroundings (where default caging regions lie) fill the plot width less the margins,
+    # up to the 2 % padding
+    x0, y0, x1, y1 = default_bounds(key)
+    assert a * max(x1 - x0, y1 - y0) == pytest.approx((width - 32) / 1.02, rel=1e-9)
 
 
 def _grasps(a: solver.Analysis) -> list[solver.Grasp]:
