@@ -20,7 +20,7 @@ from service.catalog import Catalog
 from service.errors import ApiError, validation_error
 from service.jobs import JobQueue
 from service.metrics import Metrics, MetricsMiddleware
-from service.routes import health, objects
+from service.routes import health, objects, pictures
 from service.settings import Settings
 from service.store import Store
 
@@ -158,6 +158,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.metrics = metrics
     app.include_router(health.router)
     app.include_router(objects.router)
+    app.include_router(pictures.router)
     app.add_exception_handler(ApiError, _api_error)
     app.add_exception_handler(RequestValidationError, _request_validation_error)
     app.add_exception_handler(StarletteHTTPException, _http_error)
