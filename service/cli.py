@@ -157,6 +157,61 @@ def _run_query(args: argparse.Namespace) -> int:
     return 0
 
 
+# -- render --------------------------------------------------------------------------------------------------
+
+
+def _xy(text: str) -> tuple[float, float]:
+    try:
+        x, y = (float(t) for t in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected x,y, got {text!r}") from None
+    return x, y
+
+
+def _add_render(p: argparse.ArgumentParser) -> None:
+    _add_common(p)
+    p.set_defaults(output=None)
+    p.add_argument("--queries", metavar="CONFIGS.json", help="also draw these configurations, coloured by result")
+    p.add_argument("--u", type=_xy, metavar="X,Y", help="draw the caging region of finger 2 with finger 1 at X,Y")
+    p.add_argument("--resolution", type=int, default=128, help="caging-region raster cells along the longer side")
+    p.add_argument("--region-json", metavar="REGION.json", help="with --u: also write the caging region as JSON")
+    p.add_argument("--width", type=int, default=720, help="plot width in pixels")
+    p.add_argument("--no-labels", action="store_true", help="do not label the grasps with d+ / d-")
+
+
+def _run_render(args: argparse.Namespace) -> int:
+    """An SVG of the object's cages (``-o cages.svg``, else stdout); with ``--u`` its caging region."""
+    import numpy as np
+
+    import solver
+    from service.schemas import QueryIn
+    from solver.region import caging_region
+    from solver.render import render_svg
+
+    if args.region_json and args.u is None:
+        raise CommandError("--region-json needs --u")
+    queries = None
+    if args.queries:
+        batch = _validated(QueryIn, _read_json(args.queries), args.queries)
+        queries = np.asarray(batch.configurations, dtype=np.float64).reshape(-1, 2, 2)
+    analysis = _analyze(args, maximal=True, minimal=True)
+    try:
+        region = caging_region(analysis, args.u, args.resolution) if args.u is not None else None
+        svg = render_svg(
+            analysis, queries=queries, region=region, labels=not args.no_labels, width=args.width, title=args.object
+        )
+    except solver.CagingError as exc:
+        raise CommandError(str(exc)) from None
+    if region is not None and args.region_json:
+        _write(region.to_dict(), args.region_json)
+    if args.output is None or args.output == "-":
+        sys.stdout.write(svg)
+        sys.stdout.flush()
+    else:
+        Path(args.output).write_text(svg)
+    return 0
+
+
 # -- serve / worker ------------------------------------------------------------------------------------------
 
 
@@ -246,6 +301,7 @@ COMMANDS: list[Command] = [
     Command("query", "answer caging queries for finger configurations", _add_query, _run_query),
     Command("serve", "run the HTTP API (and, in the embedded mode, a worker)", _add_serve, _run_serve),
     Command("worker", "run job workers (scale-out mode: as many as needed)", _add_worker, _run_worker),
+    Command("render", "draw an object's cages (and a caging region) as SVG", _add_render, _run_render),
 ]
 
 
