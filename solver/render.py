@@ -42,6 +42,7 @@ _MARGIN = 16
 _PAD = 1.02  # the plotted box is the points' bounding box grown by 2 %
 _FINGER_PX = 3.5
 _FONT_PX = 11
+_LABEL_STEPS = 6
 
 
 def query_outcome(in_collision: bool, squeeze_caged: bool, stretch_caged: bool) -> str:
@@ -140,7 +141,7 @@ def render_svg(
 
     r = _FINGER_PX / view.s
     text: list[str] = []
-    placed: list[tuple[float, float, float, float]] = []
+    placed = _Placed()
     for kind, cages, sym, key in (
         ("maximal", max_cages, "d⁺", "d_plus"),
         ("minimal", min_cages, "d⁻", "d_minus"),
@@ -205,17 +206,37 @@ class _View:
         return self.tx + float(x) * self.s, self.ty - float(y) * self.s
 
 
-def _label(
-    kind: str,
-    cage_id: int,
-    label: str,
-    u: Any,
-    v: Any,
-    view: _View,
-    placed: list[tuple[float, float, float, float]],
-) -> str:
+class _Placed:
+    """Pixel boxes of the labels placed so far, bucketed on a coarse grid so that a test is O(1)."""
+
+    _CELL = 64.0
+
+    def __init__(self) -> None:
+        self._buckets: dict[tuple[int, int], list[tuple[float, float, float, float]]] = {}
+
+    def _keys(self, box: tuple[float, float, float, float]) -> list[tuple[int, int]]:
+        c = self._CELL
+        return [
+            (i, j)
+            for i in range(math.floor(box[0] / c), math.floor(box[2] / c) + 1)
+            for j in range(math.floor(box[1] / c), math.floor(box[3] / c) + 1)
+        ]
+
+    def overlaps(self, box: tuple[float, float, float, float]) -> bool:
+        return any(
+            b[0] < box[2] and box[0] < b[2] and b[1] < box[3] and box[1] < b[3]
+            for k in self._keys(box)
+            for b in self._buckets.get(k, ())
+        )
+
+    def add(self, box: tuple[float, float, float, float]) -> None:
+        for k in self._keys(box):
+            self._buckets.setdefault(k, []).append(box)
+
+
+def _label(kind: str, cage_id: int, label: str, u: Any, v: Any, view: _View, placed: _Placed) -> str:
     """A label beside the grasp segment's midpoint, offset along its normal (upwards) in pixels, and pushed
-    further along it past the labels already ``placed`` (their pixel boxes, extended here)."""
+    further along it past the labels already ``placed`` (a few steps at most; then it may overlap)."""
     (ax, ay), (bx, by) = view.px(u), view.px(v)
     mx, my = (ax + bx) / 2, (ay + by) / 2
     dx, dy = bx - ax, by - ay
@@ -224,13 +245,13 @@ def _label(
     if ny > 0:
         nx, ny = -nx, -ny
     half_w, half_h = 0.3 * _FONT_PX * len(label), 0.6 * _FONT_PX
-    for step in range(12):
+    for step in range(_LABEL_STEPS):
         off = 7 + step * (_FONT_PX + 2)
         x, y = mx + off * nx, my + off * ny
         box = (x - half_w, y - 2 * half_h, x + half_w, y)
-        if not any(b[0] < box[2] and box[0] < b[2] and b[1] < box[3] and box[1] < b[3] for b in placed):
+        if not placed.overlaps(box):
             break
-    placed.append(box)
+    placed.add(box)
     return f'<text class="label {kind}-label" data-cage-id="{cage_id}" x="{x:.1f}" y="{y:.1f}">{escape(label)}</text>'
 
 

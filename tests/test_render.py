@@ -88,6 +88,15 @@ def test_one_group_per_cage_with_its_grasp_and_value(key: solver.Analysis) -> No
             assert t.text == f"{sym} = {d:.4g}"
 
 
+def test_labels_of_coincident_grasps_are_moved_apart(key: solver.Analysis) -> None:
+    # the key's bow has two minimal cages whose grasps (the bow's diagonals) cross at the same midpoint
+    mids = [((c.grasp.u[0] + c.grasp.v[0]) / 2, (c.grasp.u[1] + c.grasp.v[1]) / 2) for c in key.minimal_cages]
+    assert len(set(mids)) < len(mids)
+    root = _parse(render_svg(key))
+    spots = [(float(t.get("x", "nan")), float(t.get("y", "nan"))) for t in _by_class(root, "label")]
+    assert len(set(spots)) == len(spots)
+
+
 def test_polygons_are_the_analysed_object(key: solver.Analysis) -> None:
     root = _parse(render_svg(key))
     paths = _by_class(root, "polygon")
