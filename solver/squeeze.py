@@ -1,0 +1,638 @@
+"""Maximal cages over edge pairs: the contact-cell piece graph of thesis Ch. IV–V.
+
+States are *all* unordered edge pairs {i, j}, i <= j (the contact cells e_i × e_j; "why the pieces work" §3:
+one δ per cell, and cells no squeeze ends at still connect their neighbours). δ = 0 where the fingers can meet:
+i == j and adjacent edges. Transitions are explicit collision-free motions, generated from every pair of a
+vertex v and an edge e_i, with e_j = edge prv[v] (ends at v) and e_k = edge v (starts at v):
+
+(a) adjacent (IV.4(i)): a finger slides over v while the other waits at the point x of e_i closest to v:
+    {P_ij, P_ik}, cost dist(v, e_i).
+(b) non-adjacent (IV.4(ii), V.2): the finger at v flies toward x (accepted unless the direction goes strictly
+    into the object at v; running along an edge at v is fine) and lands on the first edge e_l it enters before
+    x, or meets the other finger (e_l = e_i): {P_ij, P_il}, {P_ik, P_il}, cost |v − x|.
+(c) complete form (the note): the same flight toward every point b of e_i; e_l is constant between the
+    directions of the vertices v sees, so per such angular sub-interval of e_i one flight at the least |v − b|.
+
+(a)+(b) are ``transitions="basic"``, (a)+(b)+(c) ``"complete"``. δ is the bottleneck distance to a source
+(V.3, :mod:`solver.propagate`), cages group by the disjoint set (V.4), and a query squeezes the fingers onto an
+edge pair with two ray shots (V.5): d⁺ = max(w, δ_ij).
+
+Flights into a source piece (an escape: the fingers meet, or land on adjacent edges) become initial values
+instead of graph edges; this is the same bottleneck problem with a smaller graph.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from typing import Literal, Self
+
+import numba as nb
+import numpy as np
+
+from .cages import Grasp, MaximalCage, cages_from_arrays, cages_to_arrays, form_cages, make_cages
+from .errors import LimitExceededError
+from .geometry import CagingObject
+from .predicates import (
+    EPS_REL,
+    EdgeGrid,
+    _enters_at_vertex,
+    closest_point_on_segment,
+    first_entry,
+    first_entry_kernel,
+    point_segment_distance,
+    segment_segment_distance,
+)
+from .propagate import _flatten, _propagate
+
+__all__ = ["EdgePairSqueeze", "piece_index", "piece_edges"]
+
+Progress = Callable[[float, str], None] | None
+Transitions = Literal["basic", "complete"]
+
+#: piece ids are int64; neighbour lists are int32, so the number of pieces must stay below 2**31
+MAX_VERTICES = 65_535
+
+_jit = nb.njit(cache=True, nogil=True)
+_pjit = nb.njit(cache=True, nogil=True, parallel=True)
+
+
+# --------------------------------------------------------------------------------------------- pieces
+@_jit
+def _tri(i: int, j: int) -> int:
+    """Triangular index of the unordered edge pair {i, j}."""
+    if i > j:
+        i, j = j, i
+    return j * (j + 1) // 2 + i
+
+
+def piece_index(i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """Vectorized triangular index of unordered edge pairs."""
+    i = np.asarray(i, dtype=np.int64)
+    j = np.asarray(j, dtype=np.int64)
+    lo, hi = np.minimum(i, j), np.maximum(i, j)
+    return hi * (hi + 1) // 2 + lo
+
+
+def piece_edges(p: np.ndarray) -> np.ndarray:
+    """Inverse of :func:`piece_index`: (m, 2) edge pairs (i, j), i <= j."""
+    p = np.asarray(p, dtype=np.int64)
+    j = ((np.sqrt(8.0 * p + 1.0) - 1.0) // 2).astype(np.int64)
+    j -= (j * (j + 1) // 2 > p).astype(np.int64)  # guard the float square root
+    j += ((j + 1) * (j + 2) // 2 <= p).astype(np.int64)
+    return np.stack([p - j * (j + 1) // 2, j], axis=1)
+
+
+# -------------------------------------------------------------------------------------- (b) flights
+# -------------------------------------------------------------------------------------- (b) flights
+@_pjit
+def _basic_flights(V, nxt, prv, lo, h, nx, ny, cell_start, cell_edges, tol, LT):
+    """LT[i, v] = the edge the flight from v toward e_i's closest point lands on (IV.4(ii) with the note's
+    remedy: running along an edge at v is allowed): i when the fingers meet, -1 when there is no flight."""
+    n = V.shape[0]
+    for i in nb.prange(n):
+        ax, ay, bx, by = V[i, 0], V[i, 1], V[nxt[i], 0], V[nxt[i], 1]
+        for v in range(n):
+            LT[i, v] = -1
+            if i == v or i == prv[v]:
+                continue
+            vx, vy = V[v, 0], V[v, 1]
+            cx, cy, _ = closest_point_on_segment(vx, vy, ax, ay, bx, by)
+            dx, dy = cx - vx, cy - vy
+            d = math.hypot(dx, dy)
+            if d <= tol:
+                LT[i, v] = i
+                continue
+            ux, uy = dx / d, dy / d
+            if _enters_at_vertex(V, nxt, prv, v, ux, uy):
+                continue
+            e, t = first_entry_kernel(
+                V, nxt, prv, lo, h, nx, ny, cell_start, cell_edges, tol, vx, vy, ux, uy, -tol, d, v
+            )
+            LT[i, v] = i if (e < 0 or t >= d - tol) else e
+
+
+# ---------------------------------------------------------------------------- (c) the complete form
+@_jit
+def _ccw_angle(bx, by, dx, dy) -> float:
+    """CCW angle from unit b to d in [0, 2π) (tiny negative angles are 0)."""
+    a = math.atan2(bx * dy - by * dx, bx * dx + by * dy)
+    if a < 0.0:
+        a = 0.0 if a > -EPS_REL else a + 2.0 * math.pi
+    return a
+
+
+@_jit
+def _cone(V, nxt, prv, v):
+    """The free directions at v: the angles [0, phi_a] CCW from b (unit, back along the incoming edge)."""
+    vx, vy = V[v, 0], V[v, 1]
+    bx, by = V[prv[v], 0] - vx, V[prv[v], 1] - vy
+    lb = math.hypot(bx, by)
+    bx, by = bx / lb, by / lb
+    ax, ay = V[nxt[v], 0] - vx, V[nxt[v], 1] - vy
+    return bx, by, _ccw_angle(bx, by, ax, ay)
+
+
+@_jit
+def _cone_angle(V, nxt, prv, v, bx, by, phia, p) -> float:
+    """Angle of vertex p seen from v within the free cone [0, phia], or -1 when that direction enters."""
+    if p == prv[v]:
+        return 0.0
+    if p == nxt[v]:
+        return phia
+    dx, dy = V[p, 0] - V[v, 0], V[p, 1] - V[v, 1]
+    d = math.hypot(dx, dy)
+    dx, dy = dx / d, dy / d
+    if _enters_at_vertex(V, nxt, prv, v, dx, dy):
+        return -1.0
+    a = _ccw_angle(bx, by, dx, dy)
+    if a > phia:  # on a cone boundary up to rounding
+        a = phia if a - phia < 2.0 * math.pi - a else 0.0
+    return a
+
+
+@_pjit
+def _visible_vertices(V, nxt, prv, lo, h, nx, ny, cell_start, cell_edges, tol, vis):
+    """vis[v, p] = 1 when v sees vertex p: the flight from v to p enters nothing strictly before p."""
+    n = V.shape[0]
+    for v in nb.prange(n):
+        bx, by, phia = _cone(V, nxt, prv, v)
+        vx, vy = V[v, 0], V[v, 1]
+        for p in range(n):
+            vis[v, p] = 0
+            if p == v or _cone_angle(V, nxt, prv, v, bx, by, phia, p) < 0.0:
+                continue
+            dx, dy = V[p, 0] - vx, V[p, 1] - vy
+            d = math.hypot(dx, dy)
+            e, t = first_entry_kernel(
+                V, nxt, prv, lo, h, nx, ny, cell_start, cell_edges, tol, vx, vy, dx / d, dy / d, -tol, d, v
+            )
+            if e < 0 or t >= d - tol:
+                vis[v, p] = 1
+
+
+@_pjit
+def _visibility_intervals(V, nxt, prv, lo, h, nx, ny, cell_start, cell_edges, tol, vis, off, theta, edge, cnt):
+    """Per vertex v: the sorted distinct angles of the vertices it sees, theta[off[v]: off[v] + cnt[v]], and the
+    edge seen between consecutive angles, edge[off[v] + k] (-1: the flight leaves to infinity)."""
+    n = V.shape[0]
+    for v in nb.prange(n):
+        bx, by, phia = _cone(V, nxt, prv, v)
+        vx, vy = V[v, 0], V[v, 1]
+        o = off[v]
+        m = 0
+        buf = np.empty(off[v + 1] - o, dtype=np.float64)
+        for p in range(n):
+            if vis[v, p]:
+                buf[m] = _cone_angle(V, nxt, prv, v, bx, by, phia, p)
+                m += 1
+        buf = np.sort(buf[:m])
+        k = 0
+        for q in range(m):  # merge angles closer than EPS_REL
+            if k == 0 or buf[q] - theta[o + k - 1] > EPS_REL:
+                theta[o + k] = buf[q]
+                k += 1
+        cnt[v] = k
+        for q in range(k - 1):
+            a = 0.5 * (theta[o + q] + theta[o + q + 1])
+            ca, sa = math.cos(a), math.sin(a)
+            e, _ = first_entry_kernel(
+                V, nxt, prv, lo, h, nx, ny, cell_start, cell_edges, tol,
+                vx, vy, bx * ca - by * sa, bx * sa + by * ca, -tol, math.inf, v,
+            )  # fmt: skip
+            edge[o + q] = e
+
+
+@_jit
+def _boundary_distance(vx, vy, bx, by, a, a0, a1, px, py, qx, qy, swapped) -> float:
+    """Distance from v to the point of segment pq in direction a (CCW from b); a0, a1 are the directions of the
+    segment's ends (of q and p when ``swapped``)."""
+    if a in (a0, a1):
+        ex, ey = (px, py) if (a == a0) != swapped else (qx, qy)
+        return math.hypot(ex - vx, ey - vy)
+    ca, sa = math.cos(a), math.sin(a)
+    dx, dy = bx * ca - by * sa, bx * sa + by * ca
+    ex, ey = qx - px, qy - py
+    den = dx * ey - dy * ex
+    if den == 0.0:
+        return math.inf
+    t = ((px - vx) * ey - (py - vy) * ex) / den
+    return t if t > 0.0 else math.inf
+
+
+# -------------------------------------------------------------------------------------------- graph
+@_jit
+def _is_source(i, x, nxt) -> bool:
+    """δ = 0: the same edge or adjacent edges (the fingers meet at the shared vertex)."""
+    return i == x or nxt[i] == x or nxt[x] == i
+
+
+@_jit
+def _emit(i, x, y, c, nxt, fill, cnt, init, pos, nbr, cst) -> int:
+    """Transition {P_ix, P_iy} of row i (``cnt``, ``init``, ``pos`` are row i of the ordered-pair arrays).
+
+    A transition touching a source becomes an initial value of the other piece (same bottleneck problem).
+    """
+    if x == y:
+        return 0
+    sx, sy = _is_source(i, x, nxt), _is_source(i, y, nxt)
+    if sx and sy:
+        return 0
+    if sx or sy:
+        if not fill:
+            t = y if sx else x
+            if c < init[t]:
+                init[t] = c
+        return 0
+    if fill:
+        k = pos[x]
+        nbr[k] = _tri(i, y)
+        cst[k] = c
+        pos[x] = k + 1
+        k = pos[y]
+        nbr[k] = _tri(i, x)
+        cst[k] = c
+        pos[y] = k + 1
+    else:
+        cnt[x] += 1
+        cnt[y] += 1
+    return 1
+
+
+@_jit
+def _flight(i, v, l, c, nxt, prv, fill, cnt, init, pos, nbr, cst) -> int:
+    """A finger at v flies to e_l while the other stays on e_i: {P_ij, P_il} and {P_ik, P_il}."""
+    m = _emit(i, prv[v], l, c, nxt, fill, cnt, init, pos, nbr, cst)
+    return m + _emit(i, v, l, c, nxt, fill, cnt, init, pos, nbr, cst)
+
+
+@_jit
+def _complete_flights(i, v, V, nxt, prv, off, theta, edge, cnt_v, fill, cnt, init, pos, nbr, cst):
+    """(c): a flight from v per angular sub-interval of e_i (between directions of vertices v sees) of positive
+    width, landing on the edge seen there, at the least distance from v over the sub-interval.
+
+    Returns (transitions, flights)."""
+    two_pi = 2.0 * math.pi
+    bx, by, phia = _cone(V, nxt, prv, v)
+    vx, vy = V[v, 0], V[v, 1]
+    o, k = off[v], cnt_v[v]
+    px, py = V[i, 0], V[i, 1]
+    qx, qy = V[nxt[i], 0], V[nxt[i], 1]
+    ux, uy = px - vx, py - vy
+    wx, wy = qx - vx, qy - vy
+    lu, lw = math.hypot(ux, uy), math.hypot(wx, wy)
+    a0 = _ccw_angle(bx, by, ux / lu, uy / lu)
+    a1 = _ccw_angle(bx, by, wx / lw, wy / lw)
+    swapped = ux * wy - uy * wx < 0.0
+    if swapped:
+        a0, a1 = a1, a0
+    if a1 < a0:
+        a1 += two_pi
+    m = 0
+    f = 0
+    if a1 - a0 <= EPS_REL or a1 - a0 >= math.pi:  # e_i on a line through v: (b) covers it
+        return m, f
+    cx, cy, _ = closest_point_on_segment(vx, vy, px, py, qx, qy)
+    dfoot = math.hypot(cx - vx, cy - vy)
+    af = _ccw_angle(bx, by, (cx - vx) / dfoot, (cy - vy) / dfoot)
+    if af < a0 - EPS_REL:
+        af += two_pi
+    for wrap in range(2):
+        shift = wrap * two_pi
+        lo_a = max(a0, shift)
+        hi_a = min(a1, shift + phia)
+        if hi_a - lo_a <= EPS_REL:
+            continue
+        s, t = 0, k - 1  # the first interval that ends beyond lo_a
+        while s < t:
+            mid = (s + t) // 2
+            if theta[o + mid + 1] + shift <= lo_a:
+                s = mid + 1
+            else:
+                t = mid
+        for q in range(s, k - 1):
+            t0 = theta[o + q] + shift
+            if t0 >= hi_a:
+                break
+            g0 = max(lo_a, t0)
+            g1 = min(hi_a, theta[o + q + 1] + shift)
+            l = edge[o + q]
+            if g1 - g0 <= EPS_REL or l < 0:
+                continue
+            if g0 <= af <= g1:
+                c = dfoot
+            else:
+                c = min(
+                    _boundary_distance(vx, vy, bx, by, g0, a0, a1, px, py, qx, qy, swapped),
+                    _boundary_distance(vx, vy, bx, by, g1, a0, a1, px, py, qx, qy, swapped),
+                )
+                if not c < math.inf:
+                    continue
+                c = max(c, dfoot)
+            m += _flight(i, v, l, c, nxt, prv, fill, cnt, init, pos, nbr, cst)
+            f += 1
+    return m, f
+
+
+@_pjit
+def _graph_rows(V, nxt, prv, LT, complete, off, theta, edge, cnt_v, fill, cnt2, init2, pos2, nbr, cst, out):
+    """All transitions, row by row: those generated from (v, e_i) join pieces {i, x} only, so row i of the
+    ordered-pair arrays is private to iteration i. Counts (fill=False: degrees, initial values) or writes."""
+    n = V.shape[0]
+    for i in nb.prange(n):
+        cnt, init, pos = cnt2[i], init2[i], pos2[i]
+        ax, ay, bx, by = V[i, 0], V[i, 1], V[nxt[i], 0], V[nxt[i], 1]
+        m = 0
+        f = 0
+        for v in range(n):
+            j, k = prv[v], v
+            if i in (j, k):
+                continue
+            c = point_segment_distance(V[v, 0], V[v, 1], ax, ay, bx, by)
+            m += _emit(i, j, k, c, nxt, fill, cnt, init, pos, nbr, cst)  # (a)
+            l = LT[i, v]
+            if l >= 0:  # (b)
+                m += _flight(i, v, l, c, nxt, prv, fill, cnt, init, pos, nbr, cst)
+            if complete:  # (c)
+                mm, ff = _complete_flights(i, v, V, nxt, prv, off, theta, edge, cnt_v, fill, cnt, init, pos, nbr, cst)
+                m += mm
+                f += ff
+        out[i, 0] = m
+        out[i, 1] = f
+
+
+@_jit
+def _balanced_row(jj, t, n) -> int:
+    """Row t (0 or 1) of parallel iteration jj over a triangular array: rows jj and n - 1 - jj are paired so
+    that iterations do equal work; -1 for the repeat of the middle row of an odd n."""
+    x = jj + t * (n - 1 - 2 * jj)
+    return -1 if t == 1 and x == jj else x
+
+
+@_pjit
+def _combine_rows(nxt, cnt2, init2, deg, init):
+    """Unordered piece {i, x} = ordered rows (i, x) and (x, i): degrees and initial values."""
+    n = nxt.shape[0]
+    for jj in nb.prange((n + 1) // 2):
+        for t in range(2):
+            x = _balanced_row(jj, t, n)
+            if x < 0:
+                continue
+            base = (x * (x + 1)) >> 1
+            for i in range(x + 1):
+                if _is_source(i, x, nxt):
+                    init[base + i] = 0.0
+                    deg[base + i] = 0
+                else:
+                    init[base + i] = min(init2[i, x], init2[x, i])
+                    deg[base + i] = cnt2[i, x] + cnt2[x, i]
+
+
+@_pjit
+def _row_positions(indptr, cnt2):
+    """Turn the ordered counts into write positions: row min(i, x) first, then row max(i, x)."""
+    n = cnt2.shape[0]
+    for jj in nb.prange((n + 1) // 2):
+        for t in range(2):
+            x = _balanced_row(jj, t, n)
+            if x < 0:
+                continue
+            base = (x * (x + 1)) >> 1
+            for i in range(x):
+                a = cnt2[i, x]
+                cnt2[i, x] = indptr[base + i]
+                cnt2[x, i] = indptr[base + i] + a
+            cnt2[x, x] = indptr[base + x]
+
+
+@_pjit
+def _caging_mask(V, nxt, delta, tol, out):
+    """Pieces whose least separation (the edge–edge distance) is below δ by more than tol."""
+    n = V.shape[0]
+    for jj in nb.prange((n + 1) // 2):
+        for t in range(2):
+            j = _balanced_row(jj, t, n)
+            if j < 0:
+                continue
+            base = (j * (j + 1)) >> 1
+            for i in range(j + 1):
+                d = delta[base + i]
+                if d <= tol:
+                    out[base + i] = False
+                    continue
+                ext = segment_segment_distance(
+                    V[i, 0], V[i, 1], V[nxt[i], 0], V[nxt[i], 1], V[j, 0], V[j, 1], V[nxt[j], 0], V[nxt[j], 1]
+                )
+                out[base + i] = d > ext + tol
+
+
+@_pjit
+def _closest_pairs(V, nxt, edges, out):
+    """Per edge pair (i, j): points x on e_i, y on e_j realizing their distance, and the distance (non-crossing
+    segments: the minimum is at an endpoint of one of them)."""
+    for r in nb.prange(edges.shape[0]):
+        i, j = edges[r, 0], edges[r, 1]
+        a = (V[i, 0], V[i, 1], V[nxt[i], 0], V[nxt[i], 1])
+        b = (V[j, 0], V[j, 1], V[nxt[j], 0], V[nxt[j], 1])
+        best = math.inf
+        for s in range(4):
+            src, dst = (a, b) if s < 2 else (b, a)
+            px, py = (src[0], src[1]) if s % 2 == 0 else (src[2], src[3])
+            qx, qy, _ = closest_point_on_segment(px, py, dst[0], dst[1], dst[2], dst[3])
+            d = math.hypot(px - qx, py - qy)
+            if d < best:
+                best = d
+                if s < 2:
+                    out[r, 0], out[r, 1], out[r, 2], out[r, 3] = px, py, qx, qy
+                else:
+                    out[r, 0], out[r, 1], out[r, 2], out[r, 3] = qx, qy, px, py
+                out[r, 4] = d
+
+
+# -------------------------------------------------------------------------------------------- model
+class EdgePairSqueeze:
+    """The edge-pair squeeze model (thesis Ch. IV–V): δ of every caging edge pair, cage ids, the cages.
+
+    Only the pieces that hold a caging set (least separation below δ) are kept: every other piece answers
+    d⁺ = w, since a configuration squeezed onto it has w >= its least separation >= δ.
+    """
+
+    prefix = "sq_"
+
+    def __init__(
+        self,
+        n: int,
+        cell: np.ndarray,
+        cell_delta: np.ndarray,
+        cell_cage: np.ndarray,
+        cages: list[MaximalCage],
+        transitions: Transitions,
+        timings: dict[str, float] | None = None,
+        stats: dict[str, int] | None = None,
+    ) -> None:
+        self.n = n
+        self.cell = cell  # sorted piece ids (triangular index) of the caging pieces
+        self.cell_delta = cell_delta
+        self.cell_cage = cell_cage
+        self.cages = cages
+        self.transitions = transitions
+        self.timings: dict[str, float] = timings or {}
+        self.stats: dict[str, int] = stats or {}
+
+    # ------------------------------------------------------------------------------------- build
+    @classmethod
+    def build(
+        cls,
+        obj: CagingObject,
+        grid: EdgeGrid,
+        progress: Progress = None,
+        *,
+        transitions: Transitions = "basic",
+    ) -> Self:
+        """Generate the piece graph (IV.5, V.2), propagate δ (V.3) and form the cages (V.4)."""
+        if transitions not in ("basic", "complete"):
+            raise ValueError(f"transitions must be 'basic' or 'complete', got {transitions!r}")
+        n = obj.n_vertices
+        if n > MAX_VERTICES:
+            raise LimitExceededError("vertices for the edge-pair squeeze", n, MAX_VERTICES)
+        V, nxt, prv = grid.vertices, grid.nxt, grid.prv
+        g = (grid.origin, grid.h, grid.nx, grid.ny, grid.cell_start, grid.cell_edges, grid.tol)
+        timings: dict[str, float] = {}
+        clock = [time.perf_counter()]
+
+        def stage(fraction: float, name: str, done: str | None = None) -> None:
+            now = time.perf_counter()
+            if done:
+                timings[done] = now - clock[0]
+            clock[0] = now
+            if progress is not None:
+                progress(fraction, name)
+
+        stage(0.0, "squeeze: flights")
+        LT = np.empty((n, n), dtype=np.int32)
+        _basic_flights(V, nxt, prv, *g, LT)
+        complete = transitions == "complete"
+        if complete:
+            stage(0.2, "squeeze: visibility", "squeeze_flights")
+            off, theta, edge, cnt_v = _visibility(V, nxt, prv, g)
+        else:
+            off = cnt_v = np.zeros(1, np.int64)
+            theta = np.zeros(1, np.float64)
+            edge = np.zeros(1, np.int32)
+        stage(0.4, "squeeze: graph", "squeeze_visibility" if complete else "squeeze_flights")
+        n_pieces = n * (n + 1) // 2
+        cnt2 = np.zeros((n, n), dtype=np.int64)
+        init2 = np.full((n, n), np.inf)
+        out = np.zeros((n, 2), dtype=np.int64)
+        none_i, none_f = np.zeros(0, np.int32), np.zeros(0, np.float64)
+        _graph_rows(V, nxt, prv, LT, complete, off, theta, edge, cnt_v, False, cnt2, init2, cnt2, none_i, none_f, out)
+        m, flights = (int(x) for x in out.sum(axis=0))
+        deg = np.empty(n_pieces, dtype=np.int64)
+        delta = np.empty(n_pieces, dtype=np.float64)
+        _combine_rows(nxt, cnt2, init2, deg, delta)
+        del init2
+        indptr = np.zeros(n_pieces + 1, dtype=np.int64)
+        np.cumsum(deg, out=indptr[1:])
+        del deg
+        _row_positions(indptr, cnt2)
+        nbr = np.empty(2 * m, dtype=np.int32)
+        cst = np.empty(2 * m, dtype=np.float64)
+        _graph_rows(V, nxt, prv, LT, complete, off, theta, edge, cnt_v, True, cnt2, cnt2, cnt2, nbr, cst, out)
+        del cnt2, LT, off, theta, edge, cnt_v
+
+        stage(0.6, "squeeze: propagate", "squeeze_graph")
+        root = np.arange(n_pieces, dtype=np.int64)
+        _propagate(indptr, nbr, cst, delta, root)
+        _flatten(root)
+        del indptr, nbr, cst
+
+        stage(0.9, "squeeze: cages", "squeeze_propagate")
+        mask = np.empty(n_pieces, dtype=np.bool_)
+        _caging_mask(V, nxt, delta, grid.tol, mask)
+        cell = np.flatnonzero(mask).astype(np.int64)
+        del mask
+        unreachable = int(np.count_nonzero(~np.isfinite(delta)))
+        edges = piece_edges(cell)
+        pairs = np.empty((len(cell), 5), dtype=np.float64)
+        _closest_pairs(V, nxt, edges, pairs)
+        cage_of, groups = form_cages(delta[cell], root[cell], pairs[:, 4], squeeze=True)
+        grasps = [
+            Grasp((float(r[0]), float(r[1])), (float(r[2]), float(r[3])), float(r[4]))
+            for r in (pairs[best] for _, _, best in groups)
+        ]
+        cages = make_cages(groups, edges, grasps, squeeze=True)
+        stage(1.0, "squeeze: done", "squeeze_cages")
+        stats = {
+            "pieces": n_pieces,
+            "transitions": m,
+            "complete_flights": flights,
+            "caging_pieces": int(len(cell)),
+            "unreachable_pieces": unreachable,
+        }
+        return cls(n, cell, delta[cell], cage_of, cages, transitions, timings, stats)  # type: ignore[arg-type]
+
+    # ------------------------------------------------------------------------------------- query
+    def query(self, grid: EdgeGrid, U: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """d⁺ and cage id (-1: not caged) of configurations not in collision (thesis V.5): squeeze u toward v
+        and v toward u with two ray shots onto (e_i, e_j); d⁺ = max(w, δ_ij), caged iff w < δ_ij."""
+        U = np.ascontiguousarray(U, dtype=np.float64).reshape(-1, 2)
+        V = np.ascontiguousarray(V, dtype=np.float64).reshape(-1, 2)
+        D = V - U
+        w = np.hypot(D[:, 0], D[:, 1])
+        d_plus = w.copy()
+        cage = np.full(len(w), -1, dtype=np.int64)
+        sel = np.flatnonzero(w > grid.tol)
+        if len(sel) == 0 or len(self.cell) == 0:
+            return d_plus, cage
+        ws = w[sel]
+        ei, ti = first_entry(grid, U[sel], D[sel], tmax=ws)
+        ej, _ = first_entry(grid, V[sel], -D[sel], tmax=ws)
+        blocked = (ei >= 0) & (ti < ws - grid.tol) & (ej >= 0)
+        sel, ws, ei, ej = sel[blocked], ws[blocked], ei[blocked], ej[blocked]
+        p = piece_index(ei, ej)
+        k = np.minimum(np.searchsorted(self.cell, p), len(self.cell) - 1)
+        delta = np.where(self.cell[k] == p, self.cell_delta[k], -np.inf)
+        caged = ws < delta
+        d_plus[sel] = np.maximum(ws, delta)
+        cage[sel[caged]] = self.cell_cage[k[caged]]
+        return d_plus, cage
+
+    # ---------------------------------------------------------------------------- serialisation
+    def arrays(self) -> dict[str, np.ndarray]:
+        p = self.prefix
+        out = {
+            f"{p}meta": np.array([self.n, 1 if self.transitions == "complete" else 0], dtype=np.int64),
+            f"{p}cell": self.cell,
+            f"{p}cell_delta": self.cell_delta,
+            f"{p}cell_cage": self.cell_cage,
+        }
+        out.update(cages_to_arrays(p, self.cages))
+        return out
+
+    @classmethod
+    def from_arrays(cls, a: dict[str, np.ndarray]) -> Self:
+        p = cls.prefix
+        meta = a[f"{p}meta"]
+        return cls(
+            int(meta[0]),
+            np.asarray(a[f"{p}cell"], dtype=np.int64),
+            np.asarray(a[f"{p}cell_delta"], dtype=np.float64),
+            np.asarray(a[f"{p}cell_cage"], dtype=np.int64),
+            cages_from_arrays(p, a, squeeze=True),
+            "complete" if int(meta[1]) else "basic",
+        )
+
+
+def _visibility(V: np.ndarray, nxt: np.ndarray, prv: np.ndarray, g: tuple) -> tuple[np.ndarray, ...]:
+    """Per vertex, the angular intervals between the vertices it sees and the edge seen in each (for (c))."""
+    n = len(V)
+    vis = np.empty((n, n), dtype=np.uint8)
+    _visible_vertices(V, nxt, prv, *g, vis)
+    off = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(vis.sum(axis=1, dtype=np.int64), out=off[1:])
+    theta = np.empty(max(1, int(off[-1])), dtype=np.float64)
+    edge = np.full(max(1, int(off[-1])), -1, dtype=np.int32)
+    cnt = np.zeros(n, dtype=np.int64)
+    _visibility_intervals(V, nxt, prv, *g, vis, off, theta, edge, cnt)
+    return off, theta, edge, cnt
