@@ -181,6 +181,8 @@ def _add_render(p: argparse.ArgumentParser) -> None:
 
 def _run_render(args: argparse.Namespace) -> int:
     """An SVG of the object's cages (``-o cages.svg``, else stdout); with ``--u`` its caging region."""
+    if args.region_json and args.u is None:
+        raise CommandError("--region-json needs --u")
     import numpy as np
 
     import solver
@@ -188,8 +190,6 @@ def _run_render(args: argparse.Namespace) -> int:
     from solver.region import caging_region
     from solver.render import render_svg
 
-    if args.region_json and args.u is None:
-        raise CommandError("--region-json needs --u")
     queries = None
     if args.queries:
         batch = _validated(QueryIn, _read_json(args.queries), args.queries)
