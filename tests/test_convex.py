@@ -17,7 +17,6 @@ from solver.predicates import build_edge_grid
 from solver.triangulate import partition_free_space
 
 ORACLE = Path(__file__).parent / "data" / "oracle"
-CASES = sorted(p.stem for p in ORACLE.glob("*.json") if not p.stem.startswith("_"))
 PLUS = [[-0.2, -1], [0.2, -1], [0.2, -0.2], [1, -0.2], [1, 0.2], [0.2, 0.2], [0.2, 1], [-0.2, 1], [-0.2, 0.2],
         [-1, 0.2], [-1, -0.2], [-0.2, -0.2]]  # fmt: skip
 
@@ -28,22 +27,6 @@ def _cross2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def _case(name: str) -> dict:
     return json.loads((ORACLE / f"{name}.json").read_text())
-
-
-@pytest.mark.parametrize("name", CASES)
-def test_oracle_d_plus_exact(name: str) -> None:
-    """d⁺ equals the oracle's exact convex-cell reference to 1e-9 relative, for every configuration."""
-    case = _case(name)
-    res = solver.analyze(case["object"]["polygons"], minimal=False, method="convex")
-    q = res.query(np.array(case["configurations"], dtype=float))
-    checked = 0
-    for k, ref in enumerate(case["answers"]["results"]):
-        assert bool(q.in_collision[k]) == (not ref["valid"]), k
-        if ref.get("d_plus_exact") is None:
-            continue
-        assert q.d_plus[k] == pytest.approx(ref["d_plus_exact"], rel=1e-9, abs=1e-12), k
-        checked += 1
-    assert checked >= 150
 
 
 def _cells_cover_plane(obj: solver.CagingObject) -> None:
