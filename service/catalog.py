@@ -111,7 +111,15 @@ class Catalog:
         return record
 
     def ready(self, oid: str) -> Loaded:
-        """The loaded analysis of a ready object; 404 when unknown, 409 (with its status) when not ready."""
+        """The loaded analysis of a ready object; 404 when unknown, 409 (with its status) when not ready.
+
+        A cached analysis is served without a look at its record for ``cache_revalidate`` seconds (a delete
+        in this process evicts it at once; one through another replica is seen within that time).
+        """
+        entry = self.store.cached(oid)
+        now = time.monotonic()
+        if entry is not None and now - entry.checked_at < self.settings.cache_revalidate:
+            return entry
         record = self.record(oid)
         if record.state != "ready":
             raise ApiError(
@@ -121,10 +129,13 @@ class Catalog:
                 status=record.state,
                 headers={"Retry-After": str(self.settings.retry_after)} if record.state != "failed" else None,
             )
-        try:
-            return self.store.loaded(oid)
-        except FileNotFoundError:
-            raise ApiError(404, "not_found", f"the artifact of object {oid} is gone") from None
+        if entry is None:
+            try:
+                entry = self.store.load(oid)
+            except FileNotFoundError:
+                raise ApiError(404, "not_found", f"the artifact of object {oid} is gone") from None
+        entry.checked_at = now
+        return entry
 
     def cages(self, oid: str, kind: str) -> bytes:
         """``{"cages": [...]}`` for ``kind`` ``"maximal"`` or ``"minimal"``, serialised once per loaded object."""

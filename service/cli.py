@@ -27,6 +27,7 @@ __all__ = ["Command", "COMMANDS", "main", "CommandError"]
 EXIT_BAD_INPUT = 2
 #: Threads of the solver's parallel kernels: read once, when the solver is first imported in a process.
 _SOLVER_THREADS = "NUMBA_NUM_THREADS"
+_SOLVER_THREADING_LAYER = "NUMBA_THREADING_LAYER"
 
 
 class CommandError(Exception):
@@ -255,6 +256,9 @@ def _run_serve(args: argparse.Namespace) -> int:
         worker = subprocess.Popen(cmd, env=env)
     # Single queries are microseconds of work: a parallel kernel launch would cost more than it saves.
     os.environ.setdefault(_SOLVER_THREADS, str(settings.query_threads))
+    # Queries run on the event loop and, for large batches, in worker threads at the same time: the
+    # solver's kernels must then use a thread-safe threading layer (OpenMP or TBB), never "workqueue".
+    os.environ.setdefault(_SOLVER_THREADING_LAYER, "threadsafe")
     import uvicorn
 
     from service.app import create_app

@@ -1,4 +1,8 @@
-"""Dependencies injected into the routes, as ``Annotated`` aliases."""
+"""Dependencies injected into the routes, as ``Annotated`` aliases.
+
+All are ``async def``: they never block, and FastAPI would run a plain ``def`` in its thread pool (a
+thread hop per dependency per request, which dominated the single-query path).
+"""
 
 from __future__ import annotations
 
@@ -16,17 +20,17 @@ from service.settings import Settings
 __all__ = ["CatalogDep", "SettingsDep", "MetricsDep", "require_api_key"]
 
 
-def get_settings(request: Request) -> Settings:
+async def get_settings(request: Request) -> Settings:
     settings: Settings = request.app.state.settings
     return settings
 
 
-def get_catalog(request: Request) -> Catalog:
+async def get_catalog(request: Request) -> Catalog:
     catalog: Catalog = request.app.state.catalog
     return catalog
 
 
-def get_metrics(request: Request) -> Metrics:
+async def get_metrics(request: Request) -> Metrics:
     metrics: Metrics = request.app.state.metrics
     return metrics
 
@@ -42,9 +46,9 @@ _api_key_header = APIKeyHeader(
 )
 
 
-def require_api_key(settings: SettingsDep, key: Annotated[str | None, Security(_api_key_header)]) -> None:
+async def require_api_key(request: Request, key: Annotated[str | None, Security(_api_key_header)]) -> None:
     """401 unless no keys are configured or ``X-API-Key`` equals one of them (constant-time, all compared)."""
-    keys = settings.api_key_bytes
+    keys = request.app.state.settings.api_key_bytes
     if not keys:
         return
     given = (key or "").encode()

@@ -47,6 +47,7 @@ class Settings(BaseSettings):
     poll_interval: float = Field(default=0.2, gt=0)
     retry_after: int = Field(default=1, ge=1)
     cache_size: int = Field(default=32, ge=1)
+    cache_revalidate: float = Field(default=1.0, ge=0)
     log_level: Literal["critical", "error", "warning", "info", "debug"] = "info"
     access_log: bool = False
 

@@ -10,6 +10,7 @@ are JSON, artifacts are the solver's own pickle-free container.
 from __future__ import annotations
 
 import dataclasses
+import math
 import mmap
 import os
 import re
@@ -367,6 +368,7 @@ class Loaded:
     analysis: Any
     buffer: bytes | mmap.mmap
     rendered: dict[str, bytes] = dataclasses.field(default_factory=dict)
+    checked_at: float = -math.inf  # time.monotonic() when its record was last seen ready
 
 
 class Store:
@@ -421,15 +423,17 @@ class Store:
     def put_artifact(self, object_id: str, data: bytes) -> None:
         self.blobs.put(self._artifact_key(object_id), data)
 
-    def loaded(self, object_id: str) -> Loaded:
-        """The analysis of a ready object, from the LRU or loaded (memory-mapped) from its artifact."""
+    def cached(self, object_id: str) -> Loaded | None:
+        """The loaded analysis from the LRU (a hit), or None."""
         with self._lock:
             entry = self._cache.get(object_id)
             if entry is not None:
                 self._cache.move_to_end(object_id)
                 self.cache_hits += 1
-                return entry
-            self.cache_misses += 1
+            return entry
+
+    def load(self, object_id: str) -> Loaded:
+        """Load (memory-mapped) the artifact of an object into the LRU (a miss)."""
         buffer = self.blobs.open(self._artifact_key(object_id))
         if buffer is None:
             raise FileNotFoundError(f"no artifact stored for object {object_id}")
@@ -437,6 +441,7 @@ class Store:
 
         entry = Loaded(solver.Analysis.from_bytes(buffer), buffer)
         with self._lock:
+            self.cache_misses += 1
             entry = self._cache.setdefault(object_id, entry)
             self._cache.move_to_end(object_id)
             while len(self._cache) > self.cache_size:

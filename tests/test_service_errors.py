@@ -73,7 +73,7 @@ def test_non_finite_numbers(server: Server, body: bytes, loc: list) -> None:
         ([SQUARE, [[1, 1], [2, 1], [2, 2], [1, 2]]], None, "disjoint"),  # touching at a corner
         ([[[0, 0], [4, 0], [4, 4], [0, 4]], [[1, 1], [2, 1], [2, 2], [1, 2]]], 1, "holes"),  # a hole
         ([[[0, 0], [1, 0], [2, 0]]], 0, "area"),  # degenerate
-        ([[[0, 0], [1, 0]]], 0, "3 vertices"),
+        ([[[0, 0], [1, 0], [1, 0]]], 0, "3 distinct vertices"),
     ],
 )
 def test_invalid_geometry(server: Server, polygons: list, polygon: int | None, words: str) -> None:
@@ -103,6 +103,7 @@ def test_growth_that_closes_a_hole_is_rejected(server: Server) -> None:
         ({"polygons": [[[0, 0], [1, 0], [0, 1]]], "finger_radius": "big"}, ["finger_radius"]),
         ({"polygons": [[[0, 0], [1, 0], [0, 1]]], "finger_radius": -1}, ["finger_radius"]),
         ({"polygons": []}, ["polygons"]),
+        ({"polygons": [[[0, 0], [1, 0]]]}, ["polygons", 0]),
         ({"shape": [[[0, 0], [1, 0], [0, 1]]]}, ["polygons"]),
         ([1, 2, 3], []),
     ],

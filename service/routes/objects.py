@@ -7,6 +7,7 @@ from typing import Annotated, Any, Literal
 from fastapi import APIRouter, Depends, Query, Request, Response
 from fastapi.concurrency import run_in_threadpool
 
+from service.catalog import Catalog
 from service.deps import CatalogDep, SettingsDep, require_api_key
 from service.schemas import (
     ErrorOut,
@@ -72,6 +73,32 @@ def _status(record: ObjectRecord) -> ObjectStatus:
     )
 
 
+# The query route is registered first: it is the hot path, and routes are matched in order.
+@router.post(
+    "/{object_id}/queries",
+    response_model=QueryOut,
+    responses={**_NOT_FOUND, **_NOT_READY, **_BAD_BODY},
+    openapi_extra=_query_request_body(),
+)
+async def query_object(
+    object_id: str,
+    request: Request,
+    on_collision: Annotated[
+        Literal["report", "reject"],
+        Query(description="report: in_collision=true with null d values; reject: 422 listing the indices"),
+    ] = "report",
+) -> Response:
+    """d+ / d- and cage membership for a batch of configurations ``[[ux, uy], [vx, vy]]``, in request order."""
+    catalog: Catalog = request.app.state.catalog  # the hot path: one dependency fewer to solve
+    body = await request.body()
+    reject = on_collision == "reject"
+    if len(body) <= _INLINE_BODY_BYTES:
+        result = catalog.query(object_id, body, reject)
+    else:
+        result = await run_in_threadpool(catalog.query, object_id, body, reject)
+    return Response(result, media_type=_JSON)
+
+
 @router.post(
     "",
     status_code=202,
@@ -127,28 +154,3 @@ def _cages_route(kind: Literal["maximal", "minimal"], model: type) -> None:
 
 _cages_route("maximal", MaximalCages)
 _cages_route("minimal", MinimalCages)
-
-
-@router.post(
-    "/{object_id}/queries",
-    response_model=QueryOut,
-    responses={**_NOT_FOUND, **_NOT_READY, **_BAD_BODY},
-    openapi_extra=_query_request_body(),
-)
-async def query_object(
-    object_id: str,
-    request: Request,
-    catalog: CatalogDep,
-    on_collision: Annotated[
-        Literal["report", "reject"],
-        Query(description="report: in_collision=true with null d values; reject: 422 listing the indices"),
-    ] = "report",
-) -> Response:
-    """d+ / d- and cage membership for a batch of configurations ``[[ux, uy], [vx, vy]]``, in request order."""
-    body = await request.body()
-    reject = on_collision == "reject"
-    if len(body) <= _INLINE_BODY_BYTES:
-        result = catalog.query(object_id, body, reject)
-    else:
-        result = await run_in_threadpool(catalog.query, object_id, body, reject)
-    return Response(result, media_type=_JSON)
