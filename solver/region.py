@@ -204,7 +204,7 @@ def caging_region(
     --------
     >>> import solver
     >>> a = solver.analyze([[[0, 0], [3, 0], [3, 3], [2, 3], [2, 1], [1, 1], [1, 3], [0, 3]]])
-    >>> r = caging_region(a, (1.5, 2.0), resolution=32)
+    >>> r = caging_region(a, (1.5, 1.05), resolution=32)  # on the floor of the pocket
     >>> bool(r.squeeze_caged.any())
     True
     """
@@ -232,8 +232,8 @@ def caging_region(
     stretch = _trace("stretch", f["stretch_caged"], f["minimal_cage_id"], f["d_minus"], box[0], box[1], cell)
     exact_pieces: list[RegionPiece] | None = None
     tol: float | None = None
-    if exact and getattr(analysis, "method", None) == "convex":
-        tol = float(arc_tolerance) if arc_tolerance is not None else DEFAULT_ARC_TOLERANCE_REL * _scale(analysis)
+    if exact and analysis.method == "convex":
+        tol = float(arc_tolerance) if arc_tolerance is not None else DEFAULT_ARC_TOLERANCE_REL * analysis.object.scale
         if not (math.isfinite(tol) and tol > 0):
             raise InvalidConfigurationError(f"arc_tolerance must be finite and > 0, got {arc_tolerance!r}")
         exact_pieces = exact_squeeze_region(analysis, uu, tol, box)
@@ -368,11 +368,6 @@ def _resolution(resolution: int) -> int:
     if not 2 <= int(resolution) <= MAX_RESOLUTION:
         raise InvalidConfigurationError(f"resolution must be between 2 and {MAX_RESOLUTION}, got {resolution}")
     return int(resolution)
-
-
-def _scale(analysis: Analysis) -> float:
-    x0, y0, x1, y1 = analysis.object.bounds
-    return float(math.hypot(x1 - x0, y1 - y0))
 
 
 def default_bounds(analysis: Analysis) -> tuple[float, float, float, float]:
