@@ -85,7 +85,8 @@ def render_svg(
     labels : bool
         Write the d⁺ / d⁻ label beside each grasp.
     width : int
-        Width and height in pixels of the square plot area (the legend is added to the right).
+        Pixels across the longer side of the plot (its other side follows the aspect; the legend is added
+        to the right).
     title : str, optional
         The picture's ``<title>``.
 
@@ -99,7 +100,7 @@ def render_svg(
     min_cages = list(analysis.minimal_cages) if minimal else []
     configs = _configs(queries)
     outcomes: list[str] = []
-    if configs is not None and len(configs):
+    if len(configs):
         q = analysis.query(configs)
         outcomes = [
             query_outcome(bool(c), bool(s), bool(t))
@@ -110,8 +111,7 @@ def render_svg(
     pts = [obj.vertices, np.array([[x0, y0], [x1, y1]])]
     for g in [c.grasp for c in max_cages] + [c.grasp for c in min_cages]:
         pts.append(np.array([g.u, g.v], dtype=np.float64))
-    if configs is not None and len(configs):
-        pts.append(configs.reshape(-1, 2))
+    pts.append(configs.reshape(-1, 2))
     if region is not None:
         x0, y0, x1, y1 = region.bounds
         pts.append(np.array([[x0, y0], [x1, y1]]))
@@ -163,7 +163,7 @@ def render_svg(
                 text.append(_label(kind, c.cage_id, label, u, v, view, placed))
         out.append("</g>")
 
-    if configs is not None and len(configs):
+    if len(configs):
         out.append('<g class="queries" id="queries">')
         for i, ((u, v), res) in enumerate(zip(configs, outcomes, strict=True)):
             out.append(
@@ -383,9 +383,10 @@ def _geometry_path(geom: Polygon | MultiPolygon) -> str:
     return "".join(rings)
 
 
-def _configs(queries: Any) -> np.ndarray | None:
+def _configs(queries: Any) -> np.ndarray:
+    """Query configurations as an (N, 2, 2) array (N = 0 without queries)."""
     if queries is None:
-        return None
+        return np.zeros((0, 2, 2))
     try:
         a = np.asarray(queries, dtype=np.float64)
     except (TypeError, ValueError):
