@@ -97,7 +97,7 @@ async def render_object(
     maximal: Annotated[bool, Query(description="draw the maximal cages (squeeze grasps, d⁺)")] = True,
     minimal: Annotated[bool, Query(description="draw the minimal cages (stretch grasps, d⁻)")] = True,
     labels: Annotated[bool, Query(description="label each grasp with its d⁺ / d⁻")] = True,
-    width: Annotated[int, Query(ge=100, le=4000, description="plot width in pixels")] = 720,
+    width: Annotated[int, Query(ge=100, le=4000, description="pixels across the plot's longer side")] = 720,
     u: Annotated[str | None, Query(description="also draw the caging region of finger 1 at `x,y`")] = None,
     resolution: ResolutionQuery = DEFAULT_RESOLUTION,
 ) -> Response:
