@@ -15,6 +15,8 @@ from .errors import (
     LimitExceededError,
 )
 from .geometry import DEFAULT_MAX_VERTICES, CagingObject, make_object
+from .region import CagingRegion, RegionPiece, caging_region, default_bounds
+from .render import render_svg
 
 __all__ = [
     "FORMAT_VERSION",
@@ -28,6 +30,11 @@ __all__ = [
     "MinimalCage",
     "CagingObject",
     "make_object",
+    "render_svg",
+    "caging_region",
+    "default_bounds",
+    "CagingRegion",
+    "RegionPiece",
     "ArtifactError",
     "CagingError",
     "InvalidConfigurationError",

@@ -135,9 +135,12 @@ class Analysis:
             d_plus[free], max_id[free] = self.squeeze.query(self.grid, Uf, Vf)
         if self.stretch is not None and len(free):
             d_minus[free], min_id[free] = self.stretch.query(self.grid, Uf, Vf)
-        with np.errstate(invalid="ignore"):
-            squeeze_caged = d_plus > w
-            stretch_caged = d_minus < w
+        # caged exactly when a cage holds the configuration; a margin below the tolerance is no cage (d = w)
+        squeeze_caged = max_id >= 0
+        stretch_caged = min_id >= 0
+        free_w = ~hit
+        d_plus = np.where(free_w & ~squeeze_caged & ~np.isnan(d_plus), w, d_plus)
+        d_minus = np.where(free_w & ~stretch_caged & ~np.isnan(d_minus), w, d_minus)
         return QueryResult(w, hit, d_plus, squeeze_caged, max_id, d_minus, stretch_caged, min_id)
 
     # --- (de)serialisation ------------------------------------------------------------------------------

@@ -69,6 +69,7 @@ def form_cages(
     root: np.ndarray,
     extreme: np.ndarray,
     squeeze: bool,
+    tol: float = 0.0,
 ) -> tuple[np.ndarray, list[tuple[float, np.ndarray, int]]]:
     """Group caging pieces into cages.
 
@@ -81,6 +82,10 @@ def form_cages(
         per piece: its least separation (squeeze) or greatest separation (stretch).
     squeeze
         True for maximal cages, False for minimal cages.
+    tol
+        a piece cages only when its extreme separation is inside its critical value by more than ``tol``
+        (the object's tolerance): δ and the extreme come from different rounding paths, and a margin of a few
+        ulps is not a cage.
 
     Returns
     -------
@@ -88,7 +93,7 @@ def form_cages(
     cages : per cage id, ``(critical value, member piece indices, index of the grasp piece)``, where the grasp
         piece is the member of least (squeeze) or greatest (stretch) extreme separation.
     """
-    caging = (extreme < delta) if squeeze else (extreme > delta)
+    caging = (extreme < delta - tol) if squeeze else (extreme > delta + tol)
     caging &= np.isfinite(delta)
     members = np.flatnonzero(caging)
     cage_of = np.full(len(delta), -1, dtype=np.int64)

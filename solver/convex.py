@@ -79,7 +79,7 @@ class ConvexSqueeze:
         t0 = time.perf_counter()
         extreme = _cell_pair_distances(part.elements, part.cell_start)
         timings["piece_minima"] = time.perf_counter() - t0
-        cage_of, groups = form_cages(delta, root, extreme, squeeze=True)
+        cage_of, groups = form_cages(delta, root, extreme, squeeze=True, tol=obj.tol)
         pairs = _pairs(r)
         grasps = _grasp_list(part, pairs[[best for _, _, best in groups]].reshape(-1, 2))
         cages = make_cages(groups, pairs, grasps, squeeze=True)
@@ -107,7 +107,7 @@ class ConvexSqueeze:
         idx = _tri(np.minimum(A, B), np.maximum(A, B), self.n_cells)
         w = np.hypot(U[:, 0] - V[:, 0], U[:, 1] - V[:, 1])
         d = self.delta[idx]
-        caged = w < d
+        caged = (w < d) & (self.cage_of[idx] >= 0)
         return np.where(caged, d, w), np.where(caged, self.cage_of[idx], -1)
 
     def squeeze_cells_for(self, u: tuple[float, float]) -> list[tuple[np.ndarray, float, int]]:
