@@ -34,6 +34,7 @@ import urllib.parse
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -164,6 +165,15 @@ async def _hammer(base: str, oid: str, connections: int, seconds: float, max_req
     return {"requests": done, "errors": errors, "seconds": elapsed, "per_second": done / elapsed}
 
 
+def _run(coro: Any) -> Any:
+    """asyncio.run, on uvloop when it is installed (the load generator shares the machine's two cores)."""
+    try:
+        import uvloop
+    except ImportError:
+        return asyncio.run(coro)
+    return uvloop.run(coro)
+
+
 def batch(base: str, oid: str, client: CagingClient, repeats: int) -> dict[str, float]:
     """A 10,000-configuration batch: raw HTTP (prebuilt body) and through the SDK (numpy in, numpy out)."""
     configs = _configs(10_000, seed=2)
@@ -220,7 +230,7 @@ def main(argv: list[str] | None = None) -> int:
         client.wait_ready(oid, timeout=120)
         client.query(oid, _configs(10_000))  # load the artifact, warm the kernels
         lat = single_latency(base, oid, args.requests, budget=60.0)
-        thr = asyncio.run(_hammer(base, oid, args.connections, args.seconds, max_requests=200_000))
+        thr = _run(_hammer(base, oid, args.connections, args.seconds, max_requests=200_000))
         big = batch(base, oid, client, repeats=7)
         pre = precompute(base, args.objects, args.vertices, timeout=300.0)
 

@@ -156,7 +156,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )
     app.state.settings = settings
     app.state.metrics = metrics
-    app.include_router(objects.router)  # first: the query route is the hot path, matched in order
+    app.include_router(objects.hot_router)  # first: the query route is the hot path, matched in order
+    app.include_router(objects.router)
     app.include_router(health.router)
     app.include_router(pictures.router)
     app.add_exception_handler(ApiError, _api_error)

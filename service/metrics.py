@@ -66,6 +66,15 @@ class Metrics:
             registry=self.registry,
         )
         self._runtime: _RuntimeCollector | None = None
+        self._children: dict[tuple[str, str, str], Any] = {}
+
+    def observe(self, method: str, route: str, status: int, seconds: float) -> None:
+        """Record one request (the labelled child is looked up once per label set, not per request)."""
+        key = (method, route, str(status))
+        child = self._children.get(key)
+        if child is None:
+            child = self._children[key] = self.latency.labels(*key)
+        child.observe(seconds)
 
     def attach(self, store: Store, queue: JobQueue) -> None:
         """Report the figures of ``store`` and ``queue`` (replacing any attached before)."""
@@ -101,8 +110,5 @@ class MetricsMiddleware:
         try:
             await self.app(scope, receive, send_wrapper)
         finally:
-            route = scope.get("route")
-            template = getattr(route, "path", None) or "unmatched"
-            self.metrics.latency.labels(scope["method"], template, str(status)).observe(
-                time.perf_counter() - start
-            )
+            template = getattr(scope.get("route"), "path", None) or "unmatched"
+            self.metrics.observe(scope["method"], template, status, time.perf_counter() - start)

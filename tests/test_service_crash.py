@@ -142,3 +142,25 @@ def test_accepted_and_interrupted_uploads_survive_a_restart(tmp_path: Path) -> N
             assert client.status(queued.object_id).status == "ready"
     finally:
         server.stop()
+
+
+def test_a_failing_job_is_retried_then_ends_failed_with_its_error(tmp_path: Path) -> None:
+    api_only = Server(tmp_path, FAST_REAPER, extra=["--no-worker"]).start()
+    try:
+        with CagingClient(api_only.url) as client:
+            oid = client.upload(U_SHAPE).object_id
+    finally:
+        api_only.stop()
+    (lost,) = (tmp_path / "blobs").rglob(f"{oid}.geometry.json")
+    lost.unlink()  # the job's input is gone: every attempt raises
+
+    server = Server(tmp_path, FAST_REAPER).start()
+    try:
+        with CagingClient(server.url) as client:
+            with pytest.raises(ObjectFailed) as failed:
+                client.wait_ready(oid, timeout=60)
+            status = failed.value.status
+            assert status.attempts == 2 and status.error == f"no geometry stored for object {oid}"
+            assert f"job {oid} attempt 1 failed" in server.log() and "retrying in 0.5s" in server.log()
+    finally:
+        server.stop()

@@ -231,13 +231,17 @@ def keyed(tmp_path_factory: pytest.TempPathFactory):
 def test_api_keys(keyed: Server) -> None:
     url = f"{keyed.url}/v1/objects"
     doc = {"polygons": U_SHAPE}
+    batch = {"configurations": [[[5, 5], [6, 6]]]}
     for headers in ({}, {"X-API-Key": "wrong"}, {"X-API-Key": "k1-secret-alph"}, {"X-API-Key": ""}):
         _error(httpx.post(url, json=doc, headers=headers), 401, "unauthorized")
         _error(httpx.get(f"{url}/{'0' * 64}", headers=headers), 401, "unauthorized")
+        _error(httpx.post(f"{url}/{'0' * 64}/queries", json=batch, headers=headers), 401, "unauthorized")
     r = httpx.post(url, json=doc, headers={"X-API-Key": "k2-secret-beta"})
     assert r.status_code in (200, 202)
     with CagingClient(keyed.url, api_key="k1-secret-alpha") as client:
-        assert client.wait_ready(r.json()["object_id"], timeout=60).status == "ready"
+        oid = r.json()["object_id"]
+        assert client.wait_ready(oid, timeout=60).status == "ready"
+        assert len(client.query(oid, batch["configurations"])) == 1
     assert httpx.get(f"{keyed.url}/healthz").status_code == 200  # probes need no key
     assert httpx.get(f"{keyed.url}/metrics").status_code == 200
     log = keyed.log()

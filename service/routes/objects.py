@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal
+from typing import Any, Literal
 
-from fastapi import APIRouter, Depends, Query, Request, Response
+from fastapi import APIRouter, Depends, Request, Response
 from fastapi.concurrency import run_in_threadpool
 
 from service.catalog import Catalog
 from service.deps import CatalogDep, SettingsDep, require_api_key
+from service.errors import validation_error
 from service.schemas import (
     ErrorOut,
     MaximalCages,
@@ -21,16 +22,19 @@ from service.schemas import (
 )
 from service.store import ObjectRecord
 
+_AUTH: dict[int | str, dict[str, Any]] = {
+    401: {"model": ErrorOut, "description": "Missing or invalid X-API-Key"},
+    422: {"model": ErrorOut, "description": "Invalid input (what, and where, is in the body)"},
+}
 router = APIRouter(
     prefix="/v1/objects",
     tags=["objects"],
     dependencies=[Depends(require_api_key)],
     strict_content_type=False,
-    responses={
-        401: {"model": ErrorOut, "description": "Missing or invalid X-API-Key"},
-        422: {"model": ErrorOut, "description": "Invalid input (what, and where, is in the body)"},
-    },
+    responses=_AUTH,
 )
+# The query route alone, included first (routes are matched in order): it checks the key itself.
+hot_router = APIRouter(prefix="/v1/objects", tags=["objects"])
 
 _JSON = "application/json"
 _Responses = dict[int | str, dict[str, Any]]
@@ -45,10 +49,29 @@ _BAD_BODY: _Responses = {
 _INLINE_BODY_BYTES = 64 * 1024
 
 
-def _query_request_body() -> dict[str, Any]:
+_ON_COLLISION = ("report", "reject")
+
+
+def _query_openapi() -> dict[str, Any]:
+    """The query route reads its request itself (the hot path: no dependency or parameter machinery per
+    request), so its parameters, security and body are declared here for the spec."""
     schema = QueryIn.model_json_schema()
     assert "$defs" not in schema, "QueryIn must stay a flat schema to be inlined"
-    return {"requestBody": {"required": True, "content": {_JSON: {"schema": schema}}}}
+    on_collision = "report: in_collision=true with null d values; reject: 422 listing the indices"
+    return {
+        "parameters": [
+            {"in": "path", "name": "object_id", "required": True, "schema": {"type": "string", "title": "Object Id"}},
+            {
+                "in": "query",
+                "name": "on_collision",
+                "required": False,
+                "description": on_collision,
+                "schema": {"type": "string", "enum": list(_ON_COLLISION), "default": "report"},
+            },
+        ],
+        "security": [{"APIKeyHeader": []}],
+        "requestBody": {"required": True, "content": {_JSON: {"schema": schema}}},
+    }
 
 
 def _location(object_id: str) -> str:
@@ -73,23 +96,22 @@ def _status(record: ObjectRecord) -> ObjectStatus:
     )
 
 
-# The query route is registered first: it is the hot path, and routes are matched in order.
-@router.post(
+@hot_router.post(
     "/{object_id}/queries",
     response_model=QueryOut,
-    responses={**_NOT_FOUND, **_NOT_READY, **_BAD_BODY},
-    openapi_extra=_query_request_body(),
+    responses={**_AUTH, **_NOT_FOUND, **_NOT_READY, **_BAD_BODY},
+    openapi_extra=_query_openapi(),
 )
-async def query_object(
-    object_id: str,
-    request: Request,
-    on_collision: Annotated[
-        Literal["report", "reject"],
-        Query(description="report: in_collision=true with null d values; reject: 422 listing the indices"),
-    ] = "report",
-) -> Response:
+async def query_object(request: Request) -> Response:
     """d+ / d- and cage membership for a batch of configurations ``[[ux, uy], [vx, vy]]``, in request order."""
-    catalog: Catalog = request.app.state.catalog  # the hot path: one dependency fewer to solve
+    await require_api_key(request, request.headers.get("x-api-key"))
+    on_collision = request.query_params.get("on_collision", "report")
+    if on_collision not in _ON_COLLISION:
+        raise validation_error(
+            [{"loc": ["query", "on_collision"], "msg": "Input should be 'report' or 'reject'", "type": "enum"}]
+        )
+    catalog: Catalog = request.app.state.catalog
+    object_id = request.path_params["object_id"]
     body = await request.body()
     reject = on_collision == "reject"
     if len(body) <= _INLINE_BODY_BYTES:
