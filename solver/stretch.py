@@ -236,6 +236,19 @@ def _roots(succ):
     return root
 
 
+@nb.njit(cache=True)
+def _number_nodes(root, node_of):
+    """node_of[s] = the number of s's root among the roots in index order; returns the number of nodes."""
+    k = 0
+    for s in range(root.shape[0]):
+        if root[s] == s:
+            node_of[s] = k
+            k += 1
+    for s in range(root.shape[0]):
+        node_of[s] = node_of[root[s]]
+    return k
+
+
 @nb.njit(cache=True, parallel=True)
 def _transitions(V, nxt, K1, K2, node_of, offsets, fill, A, B, C, counts):
     """The transitions of VI.4 — (i) clamped adjacent, (ii) the flights in K1/K2 (empty: none) — as edges
@@ -359,10 +372,9 @@ class VertexPairStretch:
             _successors(*_grid_args(grid), succ)
             root = _roots(succ)
             del succ
-            is_root = root == np.arange(S)
-            node_of = (np.cumsum(is_root) - 1)[root].astype(idx_t)
-            n_nodes = int(is_root.sum())
-            del root, is_root
+            node_of = np.empty(S, dtype=idx_t)
+            n_nodes = int(_number_nodes(root, node_of))
+            del root
             sources = np.array([top])
         t2 = time.perf_counter()
         timings["stretch_ascent"] = t2 - t0
