@@ -110,11 +110,12 @@ def form_cages(
     margin = (crit - extreme[best]) if squeeze else (extreme[best] - crit)
     # strongest first: the largest margin between critical value and grasp separation, then the value itself
     rank = np.lexsort((np.round(-crit if squeeze else crit, 9), np.round(-margin, 9)))
-    groups = []
-    for cid, g in enumerate(rank):
-        idx = members[bounds[g] : bounds[g + 1]]
-        cage_of[idx] = cid
-        groups.append((float(crit[g]), idx, int(best[g])))
+    cid_of_group = np.empty(len(rank), dtype=np.int64)
+    cid_of_group[rank] = np.arange(len(rank))
+    cage_of[members] = np.repeat(cid_of_group, np.diff(bounds))
+    lo, hi = bounds[rank].tolist(), bounds[rank + 1].tolist()
+    crit_l, best_l = crit[rank].tolist(), best[rank].tolist()
+    groups = [(crit_l[k], members[lo[k] : hi[k]], best_l[k]) for k in range(len(rank))]
     return cage_of, groups
 
 
