@@ -46,42 +46,69 @@ from .predicates import (
 )
 from .propagate import _flatten, _propagate
 
-__all__ = ["EdgePairSqueeze", "piece_index", "piece_edges"]
+__all__ = ["EdgePairSqueeze", "piece_index", "piece_edges", "n_piece_ids", "TILE"]
 
 Progress = Callable[[float, str], None] | None
 Transitions = Literal["basic", "complete"]
 
 #: piece ids are int64; neighbour lists are int32, so the number of pieces must stay below 2**31
-MAX_VERTICES = 65_535
+MAX_VERTICES = 65_000
 
 _jit = nb.njit(cache=True, nogil=True)
 _pjit = nb.njit(cache=True, nogil=True, parallel=True)
 
 
 # --------------------------------------------------------------------------------------------- pieces
+#: Pieces {i, j}, i <= j, are numbered in TILE x TILE tiles of the (i, j) triangle, tiles in triangular order:
+#: the pieces a transition joins ({i, j±1}, {i±1, j}) mostly share a tile, which keeps the graph build and the
+#: propagation local in memory. Ids of pairs with i > j in diagonal tiles, or past n, are unused.
+TILE = 64
+
+
 @_jit
 def _tri(i: int, j: int) -> int:
-    """Triangular index of the unordered edge pair {i, j}."""
+    """Piece id of the unordered edge pair {i, j} (tiled triangular order, see TILE)."""
     if i > j:
         i, j = j, i
-    return j * (j + 1) // 2 + i
+    ti, tj = i // TILE, j // TILE
+    return ((tj * (tj + 1) // 2 + ti) * TILE + i % TILE) * TILE + j % TILE
+
+
+def n_piece_ids(n: int) -> int:
+    """Size of the piece-id range for n edges (n(n+1)/2 pieces plus unused ids)."""
+    t = -(-n // TILE)
+    return t * (t + 1) // 2 * TILE * TILE
 
 
 def piece_index(i: np.ndarray, j: np.ndarray) -> np.ndarray:
-    """Vectorized triangular index of unordered edge pairs."""
+    """Vectorized piece id of unordered edge pairs."""
     i = np.asarray(i, dtype=np.int64)
     j = np.asarray(j, dtype=np.int64)
     lo, hi = np.minimum(i, j), np.maximum(i, j)
-    return hi * (hi + 1) // 2 + lo
+    ti, tj = lo // TILE, hi // TILE
+    return ((tj * (tj + 1) // 2 + ti) * TILE + lo % TILE) * TILE + hi % TILE
 
 
 def piece_edges(p: np.ndarray) -> np.ndarray:
     """Inverse of :func:`piece_index`: (m, 2) edge pairs (i, j), i <= j."""
-    p = np.asarray(p, dtype=np.int64)
-    j = ((np.sqrt(8.0 * p + 1.0) - 1.0) // 2).astype(np.int64)
-    j -= (j * (j + 1) // 2 > p).astype(np.int64)  # guard the float square root
-    j += ((j + 1) * (j + 2) // 2 <= p).astype(np.int64)
-    return np.stack([p - j * (j + 1) // 2, j], axis=1)
+    p = np.ascontiguousarray(p, dtype=np.int64)
+    out = np.empty((len(p), 2), dtype=np.int64)
+    _piece_edges(p, out)
+    return out
+
+
+@_pjit
+def _piece_edges(p, out):
+    for r in nb.prange(p.shape[0]):
+        tile, rest = divmod(p[r], TILE * TILE)
+        tj = int((math.sqrt(8.0 * tile + 1.0) - 1.0) // 2)
+        while tj * (tj + 1) // 2 > tile:  # guard the float square root
+            tj -= 1
+        while (tj + 1) * (tj + 2) // 2 <= tile:
+            tj += 1
+        ti = tile - tj * (tj + 1) // 2
+        out[r, 0] = ti * TILE + rest // TILE
+        out[r, 1] = tj * TILE + rest % TILE
 
 
 # -------------------------------------------------------------------------------------- (b) flights
@@ -204,21 +231,32 @@ def _visibility_intervals(V, nxt, prv, lo, h, nx, ny, cell_start, cell_edges, to
             edge[o + q] = e
 
 
+@_pjit
+def _cones_and_angles(V, nxt, prv, cone, ang):
+    """cone[v] = (b, phi_a) of :func:`_cone`; ang[p, v] = CCW angle from v's b to vertex p (raw, unclamped)."""
+    n = V.shape[0]
+    for v in nb.prange(n):
+        bx, by, phia = _cone(V, nxt, prv, v)
+        cone[v, 0], cone[v, 1], cone[v, 2] = bx, by, phia
+    for p in nb.prange(n):
+        for v in range(n):
+            dx, dy = V[p, 0] - V[v, 0], V[p, 1] - V[v, 1]
+            d = math.hypot(dx, dy)
+            ang[p, v] = 0.0 if d == 0.0 else _ccw_angle(cone[v, 0], cone[v, 1], dx / d, dy / d)
+
+
 @_jit
-def _boundary_distance(vx, vy, bx, by, a, a0, a1, px, py, qx, qy, swapped) -> float:
-    """Distance from v to the point of segment pq in direction a (CCW from b); a0, a1 are the directions of the
+def _point_at(vx, vy, bx, by, a, a0, a1, px, py, qx, qy, swapped):
+    """The point of segment pq in direction a (CCW from b) seen from v; a0, a1 are the directions of the
     segment's ends (of q and p when ``swapped``)."""
     if a in (a0, a1):
-        ex, ey = (px, py) if (a == a0) != swapped else (qx, qy)
-        return math.hypot(ex - vx, ey - vy)
+        return (px, py) if (a == a0) != swapped else (qx, qy)
     ca, sa = math.cos(a), math.sin(a)
     dx, dy = bx * ca - by * sa, bx * sa + by * ca
     ex, ey = qx - px, qy - py
-    den = dx * ey - dy * ex
-    if den == 0.0:
-        return math.inf
-    t = ((px - vx) * ey - (py - vy) * ex) / den
-    return t if t > 0.0 else math.inf
+    s = ((px - vx) * dy - (py - vy) * dx) / (dx * ey - dy * ex)  # parameter on pq
+    s = min(1.0, max(0.0, s))
+    return px + s * ex, py + s * ey
 
 
 # -------------------------------------------------------------------------------------------- graph
@@ -268,23 +306,18 @@ def _flight(i, v, l, c, nxt, prv, fill, cnt, init, pos, nbr, cst) -> int:
 
 
 @_jit
-def _complete_flights(i, v, V, nxt, prv, off, theta, edge, cnt_v, fill, cnt, init, pos, nbr, cst):
+def _complete_flights(i, v, V, nxt, prv, cone, ang, off, theta, edge, cnt_v, fill, cnt, init, pos, nbr, cst):
     """(c): a flight from v per angular sub-interval of e_i (between directions of vertices v sees) of positive
-    width, landing on the edge seen there, at the least distance from v over the sub-interval.
+    width, landing on the edge seen there, at the least distance from v to the sub-interval's part of e_i.
 
     Returns (transitions, flights)."""
     two_pi = 2.0 * math.pi
-    bx, by, phia = _cone(V, nxt, prv, v)
+    bx, by, phia = cone[v, 0], cone[v, 1], cone[v, 2]
     vx, vy = V[v, 0], V[v, 1]
-    o, k = off[v], cnt_v[v]
     px, py = V[i, 0], V[i, 1]
     qx, qy = V[nxt[i], 0], V[nxt[i], 1]
-    ux, uy = px - vx, py - vy
-    wx, wy = qx - vx, qy - vy
-    lu, lw = math.hypot(ux, uy), math.hypot(wx, wy)
-    a0 = _ccw_angle(bx, by, ux / lu, uy / lu)
-    a1 = _ccw_angle(bx, by, wx / lw, wy / lw)
-    swapped = ux * wy - uy * wx < 0.0
+    a0, a1 = ang[i, v], ang[nxt[i], v]
+    swapped = (px - vx) * (qy - vy) - (py - vy) * (qx - vx) < 0.0
     if swapped:
         a0, a1 = a1, a0
     if a1 < a0:
@@ -293,11 +326,7 @@ def _complete_flights(i, v, V, nxt, prv, off, theta, edge, cnt_v, fill, cnt, ini
     f = 0
     if a1 - a0 <= EPS_REL or a1 - a0 >= math.pi:  # e_i on a line through v: (b) covers it
         return m, f
-    cx, cy, _ = closest_point_on_segment(vx, vy, px, py, qx, qy)
-    dfoot = math.hypot(cx - vx, cy - vy)
-    af = _ccw_angle(bx, by, (cx - vx) / dfoot, (cy - vy) / dfoot)
-    if af < a0 - EPS_REL:
-        af += two_pi
+    o, k = off[v], cnt_v[v]
     for wrap in range(2):
         shift = wrap * two_pi
         lo_a = max(a0, shift)
@@ -320,23 +349,16 @@ def _complete_flights(i, v, V, nxt, prv, off, theta, edge, cnt_v, fill, cnt, ini
             l = edge[o + q]
             if g1 - g0 <= EPS_REL or l < 0:
                 continue
-            if g0 <= af <= g1:
-                c = dfoot
-            else:
-                c = min(
-                    _boundary_distance(vx, vy, bx, by, g0, a0, a1, px, py, qx, qy, swapped),
-                    _boundary_distance(vx, vy, bx, by, g1, a0, a1, px, py, qx, qy, swapped),
-                )
-                if not c < math.inf:
-                    continue
-                c = max(c, dfoot)
+            x0, y0 = _point_at(vx, vy, bx, by, g0, a0, a1, px, py, qx, qy, swapped)
+            x1, y1 = _point_at(vx, vy, bx, by, g1, a0, a1, px, py, qx, qy, swapped)
+            c = point_segment_distance(vx, vy, x0, y0, x1, y1)
             m += _flight(i, v, l, c, nxt, prv, fill, cnt, init, pos, nbr, cst)
             f += 1
     return m, f
 
 
 @_pjit
-def _graph_rows(V, nxt, prv, LT, complete, off, theta, edge, cnt_v, fill, cnt2, init2, pos2, nbr, cst, out):
+def _graph_rows(V, nxt, prv, LT, complete, cone, ang, off, theta, edge, cnt_v, fill, cnt2, init2, pos2, nbr, cst, out):
     """All transitions, row by row: those generated from (v, e_i) join pieces {i, x} only, so row i of the
     ordered-pair arrays is private to iteration i. Counts (fill=False: degrees, initial values) or writes."""
     n = V.shape[0]
@@ -355,7 +377,9 @@ def _graph_rows(V, nxt, prv, LT, complete, off, theta, edge, cnt_v, fill, cnt2, 
             if l >= 0:  # (b)
                 m += _flight(i, v, l, c, nxt, prv, fill, cnt, init, pos, nbr, cst)
             if complete:  # (c)
-                mm, ff = _complete_flights(i, v, V, nxt, prv, off, theta, edge, cnt_v, fill, cnt, init, pos, nbr, cst)
+                mm, ff = _complete_flights(
+                    i, v, V, nxt, prv, cone, ang, off, theta, edge, cnt_v, fill, cnt, init, pos, nbr, cst
+                )
                 m += mm
                 f += ff
         out[i, 0] = m
@@ -372,21 +396,21 @@ def _balanced_row(jj, t, n) -> int:
 
 @_pjit
 def _combine_rows(nxt, cnt2, init2, deg, init):
-    """Unordered piece {i, x} = ordered rows (i, x) and (x, i): degrees and initial values."""
+    """Unordered piece {i, x} = ordered rows (i, x) and (x, i): degrees and initial values (``deg`` zeroed and
+    ``init`` inf beforehand, for the unused ids)."""
     n = nxt.shape[0]
     for jj in nb.prange((n + 1) // 2):
         for t in range(2):
             x = _balanced_row(jj, t, n)
             if x < 0:
                 continue
-            base = (x * (x + 1)) >> 1
             for i in range(x + 1):
+                p = _tri(i, x)
                 if _is_source(i, x, nxt):
-                    init[base + i] = 0.0
-                    deg[base + i] = 0
+                    init[p] = 0.0
                 else:
-                    init[base + i] = min(init2[i, x], init2[x, i])
-                    deg[base + i] = cnt2[i, x] + cnt2[x, i]
+                    init[p] = min(init2[i, x], init2[x, i])
+                    deg[p] = cnt2[i, x] + cnt2[x, i]
 
 
 @_pjit
@@ -398,33 +422,42 @@ def _row_positions(indptr, cnt2):
             x = _balanced_row(jj, t, n)
             if x < 0:
                 continue
-            base = (x * (x + 1)) >> 1
             for i in range(x):
+                p = _tri(i, x)
                 a = cnt2[i, x]
-                cnt2[i, x] = indptr[base + i]
-                cnt2[x, i] = indptr[base + i] + a
-            cnt2[x, x] = indptr[base + x]
+                cnt2[i, x] = indptr[p]
+                cnt2[x, i] = indptr[p] + a
+            cnt2[x, x] = indptr[_tri(x, x)]
 
 
 @_pjit
 def _caging_mask(V, nxt, delta, tol, out):
-    """Pieces whose least separation (the edge–edge distance) is below δ by more than tol."""
+    """Pieces whose least separation (the edge–edge distance) is below δ by more than tol (``out`` zeroed)."""
     n = V.shape[0]
     for jj in nb.prange((n + 1) // 2):
         for t in range(2):
             j = _balanced_row(jj, t, n)
             if j < 0:
                 continue
-            base = (j * (j + 1)) >> 1
             for i in range(j + 1):
-                d = delta[base + i]
+                p = _tri(i, j)
+                d = delta[p]
                 if d <= tol:
-                    out[base + i] = False
                     continue
                 ext = segment_segment_distance(
                     V[i, 0], V[i, 1], V[nxt[i], 0], V[nxt[i], 1], V[j, 0], V[j, 1], V[nxt[j], 0], V[nxt[j], 1]
                 )
-                out[base + i] = d > ext + tol
+                out[p] = d > ext + tol
+
+
+@_pjit
+def _edge_distances(V, nxt, edges, out):
+    """Per edge pair (i, j): the least separation of the piece, dist(e_i, e_j)."""
+    for r in nb.prange(edges.shape[0]):
+        i, j = edges[r, 0], edges[r, 1]
+        out[r] = segment_segment_distance(
+            V[i, 0], V[i, 1], V[nxt[i], 0], V[nxt[i], 1], V[j, 0], V[j, 1], V[nxt[j], 0], V[nxt[j], 1]
+        )
 
 
 @_pjit
@@ -516,51 +549,60 @@ class EdgePairSqueeze:
         if complete:
             stage(0.2, "squeeze: visibility", "squeeze_flights")
             off, theta, edge, cnt_v = _visibility(V, nxt, prv, g)
+            cone = np.empty((n, 3), dtype=np.float64)
+            ang = np.empty((n, n), dtype=np.float64)
+            _cones_and_angles(V, nxt, prv, cone, ang)
         else:
             off = cnt_v = np.zeros(1, np.int64)
             theta = np.zeros(1, np.float64)
             edge = np.zeros(1, np.int32)
+            cone = ang = np.zeros((1, 3), np.float64)
         stage(0.4, "squeeze: graph", "squeeze_visibility" if complete else "squeeze_flights")
         n_pieces = n * (n + 1) // 2
+        n_ids = n_piece_ids(n)
         cnt2 = np.zeros((n, n), dtype=np.int64)
         init2 = np.full((n, n), np.inf)
         out = np.zeros((n, 2), dtype=np.int64)
         none_i, none_f = np.zeros(0, np.int32), np.zeros(0, np.float64)
-        _graph_rows(V, nxt, prv, LT, complete, off, theta, edge, cnt_v, False, cnt2, init2, cnt2, none_i, none_f, out)
+        _graph_rows(
+            V, nxt, prv, LT, complete, cone, ang, off, theta, edge, cnt_v, False, cnt2, init2, cnt2, none_i, none_f, out
+        )
         m, flights = (int(x) for x in out.sum(axis=0))
-        deg = np.empty(n_pieces, dtype=np.int64)
-        delta = np.empty(n_pieces, dtype=np.float64)
+        deg = np.zeros(n_ids, dtype=np.int64)
+        delta = np.full(n_ids, np.inf)
         _combine_rows(nxt, cnt2, init2, deg, delta)
         del init2
-        indptr = np.zeros(n_pieces + 1, dtype=np.int64)
+        indptr = np.zeros(n_ids + 1, dtype=np.int64)
         np.cumsum(deg, out=indptr[1:])
         del deg
         _row_positions(indptr, cnt2)
         nbr = np.empty(2 * m, dtype=np.int32)
         cst = np.empty(2 * m, dtype=np.float64)
-        _graph_rows(V, nxt, prv, LT, complete, off, theta, edge, cnt_v, True, cnt2, cnt2, cnt2, nbr, cst, out)
-        del cnt2, LT, off, theta, edge, cnt_v
+        _graph_rows(
+            V, nxt, prv, LT, complete, cone, ang, off, theta, edge, cnt_v, True, cnt2, cnt2, cnt2, nbr, cst, out
+        )
+        del cnt2, LT, off, theta, edge, cnt_v, cone, ang
 
         stage(0.6, "squeeze: propagate", "squeeze_graph")
-        root = np.arange(n_pieces, dtype=np.int64)
+        root = np.arange(n_ids, dtype=np.int64)
         _propagate(indptr, nbr, cst, delta, root)
         _flatten(root)
         del indptr, nbr, cst
 
         stage(0.9, "squeeze: cages", "squeeze_propagate")
-        mask = np.empty(n_pieces, dtype=np.bool_)
+        mask = np.zeros(n_ids, dtype=np.bool_)
         _caging_mask(V, nxt, delta, grid.tol, mask)
         cell = np.flatnonzero(mask).astype(np.int64)
         del mask
-        unreachable = int(np.count_nonzero(~np.isfinite(delta)))
+        unreachable = int(np.count_nonzero(~np.isfinite(delta))) - (n_ids - n_pieces)
         edges = piece_edges(cell)
-        pairs = np.empty((len(cell), 5), dtype=np.float64)
-        _closest_pairs(V, nxt, edges, pairs)
-        cage_of, groups = form_cages(delta[cell], root[cell], pairs[:, 4], squeeze=True)
-        grasps = [
-            Grasp((float(r[0]), float(r[1])), (float(r[2]), float(r[3])), float(r[4]))
-            for r in (pairs[best] for _, _, best in groups)
-        ]
+        extreme = np.empty(len(cell), dtype=np.float64)
+        _edge_distances(V, nxt, edges, extreme)
+        cage_of, groups = form_cages(delta[cell], root[cell], extreme, squeeze=True)
+        best = np.array([b for _, _, b in groups], dtype=np.int64)
+        pairs = np.empty((len(best), 5), dtype=np.float64)
+        _closest_pairs(V, nxt, edges[best], pairs)
+        grasps = [Grasp((float(r[0]), float(r[1])), (float(r[2]), float(r[3])), float(r[4])) for r in pairs]
         cages = make_cages(groups, edges, grasps, squeeze=True)
         stage(1.0, "squeeze: done", "squeeze_cages")
         stats = {
@@ -570,7 +612,7 @@ class EdgePairSqueeze:
             "caging_pieces": int(len(cell)),
             "unreachable_pieces": unreachable,
         }
-        return cls(n, cell, delta[cell], cage_of, cages, transitions, timings, stats)  # type: ignore[arg-type]
+        return cls(n, cell, delta[cell], cage_of.astype(np.int32), cages, transitions, timings, stats)  # type: ignore[arg-type]
 
     # ------------------------------------------------------------------------------------- query
     def query(self, grid: EdgeGrid, U: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -618,7 +660,7 @@ class EdgePairSqueeze:
             int(meta[0]),
             np.asarray(a[f"{p}cell"], dtype=np.int64),
             np.asarray(a[f"{p}cell_delta"], dtype=np.float64),
-            np.asarray(a[f"{p}cell_cage"], dtype=np.int64),
+            np.asarray(a[f"{p}cell_cage"], dtype=np.int32),
             cages_from_arrays(p, a, squeeze=True),
             "complete" if int(meta[1]) else "basic",
         )

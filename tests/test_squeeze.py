@@ -12,7 +12,7 @@ import pytest
 import solver
 from solver.convex import ConvexSqueeze
 from solver.predicates import EdgeGrid, build_edge_grid, strictly_inside
-from solver.squeeze import EdgePairSqueeze, piece_edges, piece_index
+from solver.squeeze import TILE, EdgePairSqueeze, n_piece_ids, piece_edges, piece_index
 from tests import shapes as S
 
 ORACLE = Path(__file__).parent / "data" / "oracle"
@@ -48,12 +48,14 @@ def _query(polygons, U: np.ndarray, V: np.ndarray, transitions: str = "basic") -
 
 
 # ------------------------------------------------------------------------------------------- basics
-def test_piece_index_round_trip() -> None:
-    i, j = np.triu_indices(300)
+@pytest.mark.parametrize("n", [1, 63, 64, 65, 300])
+def test_piece_index_round_trip(n: int) -> None:
+    i, j = np.triu_indices(n)
     p = piece_index(j, i)
-    np.testing.assert_array_equal(p, np.arange(len(p))[np.argsort(np.argsort(p))])
-    np.testing.assert_array_equal(piece_edges(p), np.stack([np.minimum(i, j), np.maximum(i, j)], axis=1))
-    np.testing.assert_array_equal(np.sort(p), np.arange(300 * 301 // 2))
+    assert len(np.unique(p)) == len(p) and p.min() >= 0 and p.max() < n_piece_ids(n)
+    np.testing.assert_array_equal(p, piece_index(i, j))
+    np.testing.assert_array_equal(piece_edges(p), np.stack([i, j], axis=1))
+    assert n_piece_ids(n) <= n * (n + 1) // 2 + 2 * n * TILE + TILE * TILE
 
 
 @pytest.mark.parametrize("transitions", MODES)
@@ -172,6 +174,31 @@ def test_random_objects_agree_with_convex_method(seed: int) -> None:
     for transitions in MODES:
         d, _ = EdgePairSqueeze.build(obj, grid, None, transitions=transitions).query(grid, U, V)  # type: ignore[arg-type]
         np.testing.assert_allclose(d, ref, rtol=1e-9, atol=1e-12)
+
+
+#: Configurations where the literal thesis (flights along an edge at v dropped, V.1's "empty" pieces dropped)
+#: reports d⁺ too high (∞ for the first three shapes: a cage that does not exist); exact values from the
+#: convex-partition method.
+LITERAL_THESIS_FAILURES = [
+    ("dumbbell", (1.84, 1.06), (1.35, -0.09), 1.2500399993600206),
+    ("dumbbell", (1.05, -0.1), (1.65, 0.85), 1.1236102527122116),
+    ("h_shape", (0.44, 1.2), (0.59, 0.05), 1.1597413504743201),
+    ("h_shape", (0.96, 0.54), (0.46, 1.15), 0.9962429422585637),
+    ("i_beam", (2.03, 0.55), (-0.25, 1.06), 2.336343296692504),
+    ("i_beam", (0.77, 0.53), (1.71, 0.33), 1.0307764064044151),
+    ("plus", (0.29, 0.35), (-0.31, -0.32), 1.2649110640673518),
+    ("plus", (-0.23, -0.57), (0.35, 0.45), 1.2649110640673518),
+]
+
+
+@pytest.mark.parametrize("transitions", MODES)
+@pytest.mark.parametrize("name,u,v,ref", LITERAL_THESIS_FAILURES)
+def test_regression_literal_thesis_failures(name: str, u, v, ref: float, transitions: str) -> None:
+    for angle in (0.0, math.pi / 2):
+        U, V = S.rotate(np.array([u], dtype=float), angle), S.rotate(np.array([v], dtype=float), angle)
+        d, cid = _query(S.rotate(S.SHAPES[name](), angle), U, V, transitions)
+        assert d[0] == pytest.approx(ref, rel=1e-9)
+        assert (cid[0] >= 0) == (ref > math.dist(u, v) * (1 + 1e-12))
 
 
 def test_two_rectangles_rotated_have_no_cage() -> None:
