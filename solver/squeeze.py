@@ -485,10 +485,12 @@ def _closest_pairs(V, nxt, edges, out):
 
 # -------------------------------------------------------------------------------------------- model
 class EdgePairSqueeze:
-    """The edge-pair squeeze model (thesis Ch. IV–V): δ of every caging edge pair, cage ids, the cages.
+    """The edge-pair squeeze model (thesis Ch. IV–V): the caging edge pairs, their cages, the cages.
 
     Only the pieces that hold a caging set (least separation below δ) are kept: every other piece answers
-    d⁺ = w, since a configuration squeezed onto it has w >= its least separation >= δ.
+    d⁺ = w, since a configuration squeezed onto it has w >= its least separation >= δ. A kept piece's δ is its
+    cage's d⁺ (pieces join a cage only at equal δ, V.4); -1 marks a piece no source reaches (δ = ∞, which a
+    complete transition set never leaves: ``stats["unreachable_pieces"]``).
     """
 
     prefix = "sq_"
@@ -497,7 +499,6 @@ class EdgePairSqueeze:
         self,
         n: int,
         cell: np.ndarray,
-        cell_delta: np.ndarray,
         cell_cage: np.ndarray,
         cages: list[MaximalCage],
         transitions: Transitions,
@@ -505,10 +506,10 @@ class EdgePairSqueeze:
         stats: dict[str, int] | None = None,
     ) -> None:
         self.n = n
-        self.cell = cell  # sorted piece ids (triangular index) of the caging pieces
-        self.cell_delta = cell_delta
-        self.cell_cage = cell_cage
+        self.cell = cell  # sorted piece ids of the caging pieces
+        self.cell_cage = cell_cage  # their cage ids
         self.cages = cages
+        self._critical = np.array([c.d_plus for c in cages] + [math.inf], dtype=np.float64)
         self.transitions = transitions
         self.timings: dict[str, float] = timings or {}
         self.stats: dict[str, int] = stats or {}
@@ -612,7 +613,7 @@ class EdgePairSqueeze:
             "caging_pieces": int(len(cell)),
             "unreachable_pieces": unreachable,
         }
-        return cls(n, cell, delta[cell], cage_of.astype(np.int32), cages, transitions, timings, stats)  # type: ignore[arg-type]
+        return cls(n, cell, cage_of.astype(np.int32), cages, transitions, timings, stats)  # type: ignore[arg-type]
 
     # ------------------------------------------------------------------------------------- query
     def query(self, grid: EdgeGrid, U: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -634,7 +635,7 @@ class EdgePairSqueeze:
         sel, ws, ei, ej = sel[blocked], ws[blocked], ei[blocked], ej[blocked]
         p = piece_index(ei, ej)
         k = np.minimum(np.searchsorted(self.cell, p), len(self.cell) - 1)
-        delta = np.where(self.cell[k] == p, self.cell_delta[k], -np.inf)
+        delta = np.where(self.cell[k] == p, self._critical[self.cell_cage[k]], -np.inf)
         caged = ws < delta
         d_plus[sel] = np.maximum(ws, delta)
         cage[sel[caged]] = self.cell_cage[k[caged]]
@@ -646,7 +647,6 @@ class EdgePairSqueeze:
         out = {
             f"{p}meta": np.array([self.n, 1 if self.transitions == "complete" else 0], dtype=np.int64),
             f"{p}cell": self.cell,
-            f"{p}cell_delta": self.cell_delta,
             f"{p}cell_cage": self.cell_cage,
         }
         out.update(cages_to_arrays(p, self.cages))
@@ -659,7 +659,6 @@ class EdgePairSqueeze:
         return cls(
             int(meta[0]),
             np.asarray(a[f"{p}cell"], dtype=np.int64),
-            np.asarray(a[f"{p}cell_delta"], dtype=np.float64),
             np.asarray(a[f"{p}cell_cage"], dtype=np.int32),
             cages_from_arrays(p, a, squeeze=True),
             "complete" if int(meta[1]) else "basic",
