@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import resource
 import subprocess
 import sys
@@ -81,11 +82,15 @@ def main() -> None:
         row = json.loads(out)
         rows.append(row)
         print(json.dumps(row), flush=True)
-    print("\n| n | seconds | peak RSS GiB | states | transitions | x per doubling |")
+    print("\n| n | seconds | peak RSS GiB | states | transitions | growth per doubling |")
     print("|---|---|---|---|---|---|")
     prev = None
     for r in rows:
-        growth = "" if prev is None else f"{r['seconds'] / prev['seconds']:.2f}"
+        growth = (
+            ""
+            if prev is None
+            else f"{(r['seconds'] / prev['seconds']) ** (math.log(2) / math.log(r['n'] / prev['n'])):.2f}"
+        )
         print(
             f"| {r['n']} | {r['seconds']} | {r['peak_rss_gib']} | {r['states']} | {r['graph_transitions']} | {growth} |"
         )

@@ -18,7 +18,15 @@ vertex v and an edge e_i, with e_j = edge prv[v] (ends at v) and e_k = edge v (s
 edge pair with two ray shots (V.5): d⁺ = max(w, δ_ij).
 
 Flights into a source piece (an escape: the fingers meet, or land on adjacent edges) become initial values
-instead of graph edges; this is the same bottleneck problem with a smaller graph.
+instead of graph edges; this is the same bottleneck problem with a smaller graph. The CSR adjacency is built
+here, row-parallel with int32 neighbours, and handed to :mod:`solver.propagate`'s kernel directly
+(``propagate.to_csr`` would take several times the memory at n = 5,000).
+
+The default is "basic": on every object tried (the shapes of ``tests/shapes.py`` and their rotations,
+thousands of random, rectilinear and scattered objects, grown objects) it gives the same δ as "complete" on
+every caging piece, and the same d⁺ as the convex-cell method. Of the note's remedies, keeping every pair as a
+state is the one that matters: with it, (a)+(b) matched even with flights along an edge at v dropped; with
+V.1's empty-piece filter, about 5–15% of configurations on axis-aligned shapes get d⁺ too high (often ∞).
 """
 
 from __future__ import annotations
