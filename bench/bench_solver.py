@@ -11,12 +11,11 @@ peak RSS is that of one analysis. Objects are seeded random star-shaped polygons
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
-import subprocess
-import sys
 from pathlib import Path
+
+from _child import run_child
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -53,10 +52,7 @@ def run(n: int, method: str, maximal: bool, minimal: bool, queries: bool = False
     code = _CHILD.format(
         tests=str(ROOT / "tests"), n=n, method=method, maximal=maximal, minimal=minimal, queries=queries
     )
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=1800)
-    if proc.returncode != 0:
-        return {"error": proc.stderr.strip().splitlines()[-1] if proc.stderr else f"exit {proc.returncode}"}
-    return json.loads(proc.stdout.strip().splitlines()[-1])
+    return run_child(code, timeout=1800)
 
 
 def main() -> None:

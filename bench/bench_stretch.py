@@ -16,12 +16,12 @@ Prints a markdown table per family with the growth factor per doubling of n.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
-import subprocess
 import sys
 from pathlib import Path
+
+from _child import run_child
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -74,10 +74,7 @@ print(json.dumps(dict(n=obj.n_vertices, seconds=seconds, stages=m.timings, nodes
 
 def run(family: str, n: int) -> dict:
     code = _CHILD.format(root=str(ROOT), tests=str(ROOT / "tests"), family=family, n=n)
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=3600)
-    if proc.returncode != 0:
-        return {"error": proc.stderr.strip().splitlines()[-1] if proc.stderr else f"exit {proc.returncode}"}
-    return json.loads(proc.stdout.strip().splitlines()[-1])
+    return run_child(code, timeout=3600)
 
 
 def main() -> None:

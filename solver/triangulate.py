@@ -19,6 +19,7 @@ import triangle
 
 from .errors import CagingError
 from .geometry import CagingObject
+from .propagate import _find
 
 __all__ = ["ConvexPartition", "partition_free_space", "SEGMENT", "RAY"]
 
@@ -105,16 +106,6 @@ def _hertel_mehlhorn(P: np.ndarray, T: np.ndarray, N: np.ndarray):
 
 
 @nb.njit(cache=True)
-def _face_find(face, f):
-    r = f
-    while face[r] != r:
-        r = face[r]
-    while face[f] != r:
-        face[f], f = r, face[f]
-    return r
-
-
-@nb.njit(cache=True)
 def _orient(ax, ay, bx, by, cx, cy):
     return (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
 
@@ -142,14 +133,14 @@ def _hm_merge(P, org, dst, nxt, prv, twin, face, alive):
         prv[nh] = pt
         alive[h] = False
         alive[t] = False
-        fa = _face_find(face, h // 3)
-        fb = _face_find(face, t // 3)
+        fa = _find(face, h // 3)
+        fb = _find(face, t // 3)
         face[max(fa, fb)] = min(fa, fb)
 
 
 def _cells(P, T, center, half, face, nxt, prv, twin, alive) -> ConvexPartition:
     nt = len(T)
-    roots = np.array([_face_find(face, f) for f in range(nt)], dtype=np.int64)
+    roots = np.array([_find(face, f) for f in range(nt)], dtype=np.int64)
     uniq, triangle_cell = np.unique(roots, return_inverse=True)
     n_in = len(uniq)
     he_cell = triangle_cell[np.arange(3 * nt) // 3]
