@@ -26,7 +26,7 @@ The default is "basic": on every object tried (the shapes of ``tests/shapes.py``
 thousands of random, rectilinear and scattered objects, grown objects) it gives the same δ as "complete" on
 every caging piece, and the same d⁺ as the convex-cell method. Of the note's remedies, keeping every pair as a
 state is the one that matters: with it, (a)+(b) matched even with flights along an edge at v dropped; with
-V.1's empty-piece filter, about 5–15% of configurations on axis-aligned shapes get d⁺ too high (often ∞).
+V.1's empty-piece filter, up to ~15% of configurations on axis-aligned shapes get d⁺ too high (often ∞).
 """
 
 from __future__ import annotations
