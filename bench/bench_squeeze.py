@@ -1,6 +1,6 @@
 """Benchmark of the edge-pair squeeze build (solver.squeeze) on random star-shaped polygons.
 
-Usage: ``python bench/bench_squeeze.py [--sizes 250 500 1000] [--transitions basic|complete] [--repeat 1]``.
+Usage: ``python bench/bench_squeeze.py [--sizes 250 500 1000 2000 5000] [--transitions basic|complete] [--seed 0]``.
 Each size runs in a fresh subprocess so that its peak RSS is its own; numba kernels are compiled (or loaded
 from the cache) on a tiny object first and that time is not counted.
 """
@@ -11,12 +11,12 @@ import argparse
 import json
 import math
 import resource
-import subprocess
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
+from _child import run_child
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -67,19 +67,19 @@ def run_one(n: int, transitions: str, seed: int) -> dict[str, object]:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--sizes", type=int, nargs="+", default=[250, 500, 1000, 2000])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[250, 500, 1000, 2000, 5000])
     ap.add_argument("--transitions", default="basic", choices=["basic", "complete"])
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--one", type=int, help=argparse.SUPPRESS)
     args = ap.parse_args()
-    if args.one:
-        print(json.dumps(run_one(args.one, args.transitions, args.seed)))
-        return
     rows = []
     for n in args.sizes:
-        cmd = [sys.executable, __file__, "--one", str(n), "--transitions", args.transitions, "--seed", str(args.seed)]
-        out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout.strip().splitlines()[-1]
-        row = json.loads(out)
+        code = (
+            f"import json, sys; sys.path.insert(0, {str(Path(__file__).parent)!r}); from bench_squeeze import run_one; "
+            f"print(json.dumps(run_one({n}, {args.transitions!r}, {args.seed})))"
+        )
+        row = run_child(code)
+        if "error" in row:
+            raise SystemExit(f"n = {n}: {row['error']}")
         rows.append(row)
         print(json.dumps(row), flush=True)
     print("\n| n | seconds | peak RSS GiB | states | transitions | growth per doubling |")
