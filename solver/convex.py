@@ -72,7 +72,7 @@ class ConvexSqueeze:
         if progress:
             progress(0.5, "transitions")
         t0 = time.perf_counter()
-        delta, root = bottleneck(n_pieces, a, b, cost, init)
+        delta, root = bottleneck(n_pieces, a, b, cost, init, obj.tol)
         timings["propagate"] = time.perf_counter() - t0
         if progress:
             progress(0.8, "propagation")

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-__all__ = ["bottleneck", "to_csr"]
+__all__ = ["bottleneck", "bottleneck_csr", "to_csr"]
 
 
 def to_csr(n_nodes: int, a: np.ndarray, b: np.ndarray, cost: np.ndarray):
@@ -29,18 +29,26 @@ def to_csr(n_nodes: int, a: np.ndarray, b: np.ndarray, cost: np.ndarray):
 
 
 def bottleneck(
-    n_nodes: int, a: np.ndarray, b: np.ndarray, cost: np.ndarray, init: np.ndarray
+    n_nodes: int, a: np.ndarray, b: np.ndarray, cost: np.ndarray, init: np.ndarray, tol: float = 0.0
 ) -> tuple[np.ndarray, np.ndarray]:
     """Least bottleneck value of every node and the disjoint-set root of its caging set.
 
     ``init`` holds the known values (the escape pieces) and ``inf`` elsewhere. Returns ``delta`` with
     ``delta[p] = min over paths from a source of max(init[source], costs on the path)`` and ``root`` where nodes
-    whose caging sets belong to one cage share a root.
+    whose caging sets belong to one cage share a root. Two caging sets merge only through a transition cheaper
+    than their δ by more than ``tol`` (the object's tolerance): a transition costing δ itself, up to rounding,
+    is where a cage ends, not a passage inside it.
     """
     indptr, nbr, cst = to_csr(n_nodes, a, b, cost)
-    delta = np.ascontiguousarray(init, dtype=np.float64).copy()
-    root = np.arange(n_nodes, dtype=np.int64)
-    _propagate(indptr, nbr, cst, delta, root)
+    return bottleneck_csr(indptr, nbr, cst, np.ascontiguousarray(init, dtype=np.float64).copy(), tol)
+
+
+def bottleneck_csr(
+    indptr: np.ndarray, nbr: np.ndarray, cst: np.ndarray, delta: np.ndarray, tol: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`bottleneck` on a ready CSR adjacency; ``delta`` (the initial values) is updated in place."""
+    root = np.arange(len(delta), dtype=np.int64)
+    _propagate(indptr, nbr, cst, delta, root, tol)
     _flatten(root)
     return delta, root
 
@@ -96,7 +104,7 @@ def _sift_down(heap, pos, key, k, size):
 
 
 @nb.njit(cache=True)
-def _propagate(indptr, nbr, cst, delta, parent):
+def _propagate(indptr, nbr, cst, delta, parent, tol):
     n = delta.shape[0]
     heap = np.empty(n, dtype=np.int64)
     pos = np.full(n, -1, dtype=np.int64)  # -1: never queued, -2: done
@@ -120,7 +128,7 @@ def _propagate(indptr, nbr, cst, delta, parent):
             q = nbr[k]
             t = cst[k]
             if pos[q] == -2:
-                if t < dp and delta[q] == dp:
+                if t < dp - tol and delta[q] == dp:
                     rp = _find(parent, p)
                     rq = _find(parent, q)
                     if rp != rq:

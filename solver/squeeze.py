@@ -52,7 +52,7 @@ from .predicates import (
     point_segment_distance,
     segment_segment_distance,
 )
-from .propagate import _flatten, _propagate
+from .propagate import bottleneck_csr
 
 __all__ = ["EdgePairSqueeze", "piece_index", "piece_edges", "n_piece_ids", "TILE"]
 
@@ -438,9 +438,46 @@ def _row_positions(indptr, cnt2):
             cnt2[x, x] = indptr[_tri(x, x)]
 
 
+@_jit
+def _behind(V, nxt, i, j, tol):
+    """The part of e_i strictly behind the line of e_j (on its interior side) as (ok, ax, ay, bx, by).
+
+    A squeezed pair (x, y) on (e_i, e_j) has each finger behind the other's edge: the segment xy goes into the
+    object at both ends (IV.3). Configurations of the cell outside these parts squeeze further, into another
+    piece, so only these parts can hold a cage's configurations (a δ found on the rest is no cage).
+    """
+    ax, ay = V[i, 0], V[i, 1]
+    bx, by = V[nxt[i], 0], V[nxt[i], 1]
+    px, py = V[j, 0], V[j, 1]
+    dx, dy = V[nxt[j], 0] - px, V[nxt[j], 1] - py
+    ln = math.hypot(dx, dy)
+    nx_, ny_ = dy / ln, -dx / ln  # outward unit normal of e_j
+    fa = nx_ * (ax - px) + ny_ * (ay - py)
+    fb = nx_ * (bx - px) + ny_ * (by - py)
+    if fa >= -tol and fb >= -tol:
+        return False, ax, ay, bx, by
+    if fa < -tol and fb < -tol:
+        return True, ax, ay, bx, by
+    s = fa / (fa - fb)
+    cx, cy = ax + s * (bx - ax), ay + s * (by - ay)
+    if fa < -tol:
+        return True, ax, ay, cx, cy
+    return True, cx, cy, bx, by
+
+
+@_jit
+def _squeezed_distance(V, nxt, i, j, tol):
+    """Least separation of the squeezed pairs of piece (e_i, e_j); inf when it has none."""
+    ok1, a0, a1, a2, a3 = _behind(V, nxt, i, j, tol)
+    ok2, b0, b1, b2, b3 = _behind(V, nxt, j, i, tol)
+    if not (ok1 and ok2):
+        return math.inf
+    return segment_segment_distance(a0, a1, a2, a3, b0, b1, b2, b3)
+
+
 @_pjit
 def _caging_mask(V, nxt, delta, tol, out):
-    """Pieces whose least separation (the edge–edge distance) is below δ by more than tol (``out`` zeroed)."""
+    """Pieces whose least squeezed separation is below δ by more than tol (``out`` zeroed)."""
     n = V.shape[0]
     for jj in nb.prange((n + 1) // 2):
         for t in range(2):
@@ -452,30 +489,26 @@ def _caging_mask(V, nxt, delta, tol, out):
                 d = delta[p]
                 if d <= tol:
                     continue
-                ext = segment_segment_distance(
-                    V[i, 0], V[i, 1], V[nxt[i], 0], V[nxt[i], 1], V[j, 0], V[j, 1], V[nxt[j], 0], V[nxt[j], 1]
-                )
-                out[p] = d > ext + tol
+                out[p] = d > _squeezed_distance(V, nxt, i, j, tol) + tol
 
 
 @_pjit
-def _edge_distances(V, nxt, edges, out):
-    """Per edge pair (i, j): the least separation of the piece, dist(e_i, e_j)."""
+def _edge_distances(V, nxt, edges, tol, out):
+    """Per edge pair (i, j): the least separation of the piece's squeezed pairs."""
     for r in nb.prange(edges.shape[0]):
-        i, j = edges[r, 0], edges[r, 1]
-        out[r] = segment_segment_distance(
-            V[i, 0], V[i, 1], V[nxt[i], 0], V[nxt[i], 1], V[j, 0], V[j, 1], V[nxt[j], 0], V[nxt[j], 1]
-        )
+        out[r] = _squeezed_distance(V, nxt, edges[r, 0], edges[r, 1], tol)
 
 
 @_pjit
-def _closest_pairs(V, nxt, edges, out):
-    """Per edge pair (i, j): points x on e_i, y on e_j realizing their distance, and the distance (non-crossing
-    segments: the minimum is at an endpoint of one of them)."""
+def _closest_pairs(V, nxt, edges, tol, out):
+    """Per edge pair (i, j): squeezed points x on e_i, y on e_j of least separation, and that separation
+    (non-crossing segments: the minimum is at an endpoint of one of them)."""
     for r in nb.prange(edges.shape[0]):
         i, j = edges[r, 0], edges[r, 1]
-        a = (V[i, 0], V[i, 1], V[nxt[i], 0], V[nxt[i], 1])
-        b = (V[j, 0], V[j, 1], V[nxt[j], 0], V[nxt[j], 1])
+        _, a0, a1, a2, a3 = _behind(V, nxt, i, j, tol)
+        _, b0, b1, b2, b3 = _behind(V, nxt, j, i, tol)
+        a = (a0, a1, a2, a3)
+        b = (b0, b1, b2, b3)
         best = math.inf
         for s in range(4):
             src, dst = (a, b) if s < 2 else (b, a)
@@ -593,9 +626,7 @@ class EdgePairSqueeze:
         del cnt2, LT, off, theta, edge, cnt_v, cone, ang
 
         stage(0.6, "squeeze: propagate", "squeeze_graph")
-        root = np.arange(n_ids, dtype=np.int64)
-        _propagate(indptr, nbr, cst, delta, root)
-        _flatten(root)
+        delta, root = bottleneck_csr(indptr, nbr, cst, delta, grid.tol)
         del indptr, nbr, cst
 
         stage(0.9, "squeeze: cages", "squeeze_propagate")
@@ -606,11 +637,11 @@ class EdgePairSqueeze:
         unreachable = int(np.count_nonzero(~np.isfinite(delta))) - (n_ids - n_pieces)
         edges = piece_edges(cell)
         extreme = np.empty(len(cell), dtype=np.float64)
-        _edge_distances(V, nxt, edges, extreme)
+        _edge_distances(V, nxt, edges, grid.tol, extreme)
         cage_of, groups = form_cages(delta[cell], root[cell], extreme, squeeze=True)
         best = np.array([b for _, _, b in groups], dtype=np.int64)
         pairs = np.empty((len(best), 5), dtype=np.float64)
-        _closest_pairs(V, nxt, edges[best], pairs)
+        _closest_pairs(V, nxt, edges[best], grid.tol, pairs)
         grasps = [Grasp((float(r[0]), float(r[1])), (float(r[2]), float(r[3])), float(r[4])) for r in pairs]
         cages = make_cages(groups, edges, grasps, squeeze=True)
         stage(1.0, "squeeze: done", "squeeze_cages")
@@ -638,16 +669,37 @@ class EdgePairSqueeze:
             return d_plus, cage
         ws = w[sel]
         ei, ti = first_entry(grid, U[sel], D[sel], tmax=ws)
-        ej, _ = first_entry(grid, V[sel], -D[sel], tmax=ws)
+        ej, tj = first_entry(grid, V[sel], -D[sel], tmax=ws)
         blocked = (ei >= 0) & (ti < ws - grid.tol) & (ej >= 0)
-        sel, ws, ei, ej = sel[blocked], ws[blocked], ei[blocked], ej[blocked]
-        p = piece_index(ei, ej)
-        k = np.minimum(np.searchsorted(self.cell, p), len(self.cell) - 1)
-        delta = np.where(self.cell[k] == p, self._critical[self.cell_cage[k]], -np.inf)
-        caged = ws < delta
-        d_plus[sel] = np.maximum(ws, delta)
-        cage[sel[caged]] = self.cell_cage[k[caged]]
+        sel, ws, ei, ej, ti, tj = sel[blocked], ws[blocked], ei[blocked], ej[blocked], ti[blocked], tj[blocked]
+        unit = D[sel] / ws[:, None]
+        # a squeeze that ends on a vertex lies in the cells of both edges at it: look both up
+        ai = self._other_edge_at_hit(grid, ei, U[sel] + ti[:, None] * unit)
+        aj = self._other_edge_at_hit(grid, ej, V[sel] - tj[:, None] * unit)
+        best_d = np.full(len(sel), -np.inf)
+        best_c = np.full(len(sel), -1, dtype=np.int64)
+        for x in (ei, ai):
+            for y in (ej, aj):
+                p = piece_index(x, y)
+                k = np.minimum(np.searchsorted(self.cell, p), len(self.cell) - 1)
+                found = self.cell[k] == p
+                d = np.where(found, self._critical[self.cell_cage[k]], -np.inf)
+                better = d > best_d
+                best_d = np.where(better, d, best_d)
+                best_c = np.where(better & found, self.cell_cage[k], best_c)
+        caged = ws < best_d
+        d_plus[sel] = np.maximum(ws, best_d)
+        cage[sel[caged]] = best_c[caged]
         return d_plus, cage
+
+    @staticmethod
+    def _other_edge_at_hit(grid: EdgeGrid, e: np.ndarray, hit: np.ndarray) -> np.ndarray:
+        """The other edge at the vertex a squeeze ended on (``e`` itself when it ended inside the edge)."""
+        start = grid.vertices[e]
+        end = grid.vertices[grid.nxt[e]]
+        at_start = np.hypot(*(hit - start).T) <= 4 * grid.tol
+        at_end = np.hypot(*(hit - end).T) <= 4 * grid.tol
+        return np.where(at_start, grid.prv[e], np.where(at_end, grid.nxt[e], e))
 
     # ---------------------------------------------------------------------------- serialisation
     def arrays(self) -> dict[str, np.ndarray]:

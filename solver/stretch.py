@@ -394,7 +394,7 @@ class VertexPairStretch:
         report(0.85, "stretch: propagation")
         init = np.full(n_nodes, np.inf)
         init[node_of[sources]] = -np.inf  # δ⁻ = ∞ at v₀ (VI.5)
-        neg, dsu = bottleneck(n_nodes, a, b, -cost, init)
+        neg, dsu = bottleneck(n_nodes, a, b, -cost, init, grid.tol)
         del a, b, cost, init
         unreached = int(np.sum(neg == np.inf))
         node_d = np.where(neg == np.inf, 0.0, -neg)
