@@ -26,7 +26,7 @@ from .predicates import EdgeGrid, build_edge_grid, strictly_inside
 __all__ = ["Analysis", "QueryResult", "analyze", "FORMAT_VERSION", "METHODS"]
 
 #: Bump whenever artifacts or answers change: it is part of the service's content hash.
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 
 METHODS = {"convex": ("solver.convex", "ConvexSqueeze"), "edges": ("solver.squeeze", "EdgePairSqueeze")}
 _STRETCH = ("solver.stretch", "VertexPairStretch")
