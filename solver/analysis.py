@@ -246,6 +246,9 @@ def analyze(
         t0 = time.perf_counter()
         stretch = _model(_STRETCH).build(obj, grid, stage(split if maximal else 0.02, 1.0))
         timings["minimal"] = time.perf_counter() - t0
+    for model in (squeeze, stretch):
+        if model is not None:
+            timings.update({k: float(v) for k, v in getattr(model, "timings", {}).items() if k not in timings})
     if progress:
         progress(1.0, "done")
     return Analysis(obj, grid, method, squeeze, stretch, timings)

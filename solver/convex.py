@@ -59,7 +59,7 @@ class ConvexSqueeze:
         t0 = time.perf_counter()
         part = partition_free_space(obj)
         r = part.n_cells
-        timings["partition"] = time.perf_counter() - t0
+        timings["convex_partition"] = time.perf_counter() - t0
         if progress:
             progress(0.15, "convex partition")
         t0 = time.perf_counter()
@@ -68,23 +68,23 @@ class ConvexSqueeze:
         init = np.full(n_pieces, np.inf)
         diag = np.arange(r)
         init[_tri(diag, diag, r)] = 0.0
-        timings["transitions"] = time.perf_counter() - t0
+        timings["convex_transitions"] = time.perf_counter() - t0
         if progress:
             progress(0.5, "transitions")
         t0 = time.perf_counter()
         delta, root = bottleneck(n_pieces, a, b, cost, init, obj.tol)
-        timings["propagate"] = time.perf_counter() - t0
+        timings["convex_propagate"] = time.perf_counter() - t0
         if progress:
             progress(0.8, "propagation")
         t0 = time.perf_counter()
         extreme = _cell_pair_distances(part.elements, part.cell_start)
-        timings["piece_minima"] = time.perf_counter() - t0
+        timings["convex_piece_minima"] = time.perf_counter() - t0
         cage_of, groups = form_cages(delta, root, extreme, squeeze=True, tol=obj.tol)
         pairs = _pairs(r)
         grasps = _grasp_list(part, pairs[[best for _, _, best in groups]].reshape(-1, 2))
         cages = make_cages(groups, pairs, grasps, squeeze=True)
         locator = _build_locator(part)
-        timings["cages"] = time.perf_counter() - t0
+        timings["convex_cages"] = time.perf_counter() - t0
         return cls(part, delta, cage_of, cages, locator, timings)  # type: ignore[arg-type]
 
     # --- queries ---------------------------------------------------------------------------------------
