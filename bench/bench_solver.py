@@ -11,6 +11,7 @@ peak RSS is that of one analysis. Objects are seeded random star-shaped polygons
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import platform
 from pathlib import Path
@@ -67,19 +68,19 @@ def main() -> None:
         "stretch": ("convex", False, True),
         "both": ("convex", True, True),
     }
-    print("\n| n | work | seconds | growth | peak RSS MB | maximal cages | minimal cages |")
+    print("\n| n | work | seconds | growth per doubling of n | peak RSS MB | maximal cages | minimal cages |")
     print("|---:|---|---:|---:|---:|---:|---:|")
     for label, (method, mx, mn) in runs.items():
         if label in args.skip:
             continue
-        prev = None
+        prev = prev_n = None
         for n in args.sizes:
             r = run(n, method, mx, mn)
             if "error" in r:
                 print(f"| {n} | {label} | error: {r['error']} | | | | |")
                 continue
-            growth = f"{r['seconds'] / prev:.2f}x" if prev else ""
-            prev = r["seconds"]
+            growth = f"{(r['seconds'] / prev) ** (1 / math.log2(n / prev_n)):.2f}x" if prev else ""
+            prev, prev_n = max(r["seconds"], 1e-3), n
             print(
                 f"| {n} | {label} | {r['seconds']:.2f} | {growth} | {r['rss_mb']:.0f} "
                 f"| {r['maximal']} | {r['minimal']} |",

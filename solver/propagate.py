@@ -15,17 +15,28 @@ __all__ = ["bottleneck", "bottleneck_csr", "to_csr"]
 
 
 def to_csr(n_nodes: int, a: np.ndarray, b: np.ndarray, cost: np.ndarray):
-    """Undirected transitions (a, b, cost) as a CSR adjacency: (indptr, neighbour, cost)."""
-    a = np.asarray(a, dtype=np.int64)
-    b = np.asarray(b, dtype=np.int64)
-    cost = np.asarray(cost, dtype=np.float64)
-    src = np.concatenate([a, b])
-    dst = np.concatenate([b, a])
-    cst = np.concatenate([cost, cost])
-    order = np.argsort(src, kind="stable")
+    """Undirected transitions (a, b, cost) as a CSR adjacency: (indptr, neighbour, cost), by counting sort."""
+    a = np.ascontiguousarray(a, dtype=np.int64)
+    b = np.ascontiguousarray(b, dtype=np.int64)
+    cost = np.ascontiguousarray(cost, dtype=np.float64)
     indptr = np.zeros(n_nodes + 1, dtype=np.int64)
-    np.cumsum(np.bincount(src, minlength=n_nodes), out=indptr[1:])
-    return indptr, dst[order].astype(np.int64), cst[order]
+    np.cumsum(np.bincount(a, minlength=n_nodes) + np.bincount(b, minlength=n_nodes), out=indptr[1:])
+    nbr = np.empty(2 * len(a), dtype=np.int64)
+    cst = np.empty(2 * len(a), dtype=np.float64)
+    _fill_csr(a, b, cost, indptr[:-1].copy(), nbr, cst)
+    return indptr, nbr, cst
+
+
+@nb.njit(cache=True)
+def _fill_csr(a, b, cost, pos, nbr, cst):
+    for k in range(a.shape[0]):
+        i, j = a[k], b[k]
+        nbr[pos[i]] = j
+        cst[pos[i]] = cost[k]
+        pos[i] += 1
+        nbr[pos[j]] = i
+        cst[pos[j]] = cost[k]
+        pos[j] += 1
 
 
 def bottleneck(
