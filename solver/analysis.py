@@ -135,13 +135,8 @@ class Analysis:
             d_plus[free], max_id[free] = self.squeeze.query(self.grid, Uf, Vf)
         if self.stretch is not None and len(free):
             d_minus[free], min_id[free] = self.stretch.query(self.grid, Uf, Vf)
-        # caged exactly when a cage holds the configuration; a margin below the tolerance is no cage (d = w)
-        squeeze_caged = max_id >= 0
-        stretch_caged = min_id >= 0
-        free_w = ~hit
-        d_plus = np.where(free_w & ~squeeze_caged & ~np.isnan(d_plus), w, d_plus)
-        d_minus = np.where(free_w & ~stretch_caged & ~np.isnan(d_minus), w, d_minus)
-        return QueryResult(w, hit, d_plus, squeeze_caged, max_id, d_minus, stretch_caged, min_id)
+        # caged exactly when a cage holds the configuration (the models answer d = w where the id is -1)
+        return QueryResult(w, hit, d_plus, max_id >= 0, max_id, d_minus, min_id >= 0, min_id)
 
     # --- (de)serialisation ------------------------------------------------------------------------------
 

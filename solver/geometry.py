@@ -85,14 +85,6 @@ class CagingObject:
         """Absolute geometric tolerance (see :mod:`solver.predicates`)."""
         return EPS_REL * self.scale
 
-    @property
-    def edge_start(self) -> np.ndarray:
-        return self.vertices
-
-    @property
-    def edge_end(self) -> np.ndarray:
-        return self.vertices[self.nxt]
-
     def canonical_polygons(self) -> list[list[list[float]]]:
         """Polygons in a canonical form: CCW, each starting at its lexicographically least vertex, sorted.
 
