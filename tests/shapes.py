@@ -320,6 +320,18 @@ def random_polygon(n: int, seed: int, concavity: float = 0.7, *, min_angle: floa
     return poly
 
 
+def spiky_star(n: int, valley: float = 0.2) -> Polygon:
+    """The cage-rich family: a regular star of n vertices (n even), spikes at radius 1 and a deep valley at
+    radius ``valley`` between every pair of spikes. Every two valleys facing each other across the centre
+    form a maximal cage, so the number of cages grows as n² (124,250 at n = 1,000). Counter-clockwise.
+    """
+    if n < 6 or n % 2:
+        raise ValueError("need an even n >= 6")
+    t = 2 * math.pi * np.arange(n) / n
+    r = np.where(np.arange(n) % 2 == 0, 1.0, valley)
+    return np.stack([r * np.cos(t), r * np.sin(t)], axis=1).tolist()
+
+
 def random_object(seed: int, *, max_polygons: int = 3, concavity: float = 0.7) -> Object:
     """1 to ``max_polygons`` disjoint random polygons (5–12 vertices each), at least 0.15 apart."""
     rng = np.random.default_rng(seed)
