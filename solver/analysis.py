@@ -8,7 +8,6 @@ model's look-ups, each O(log n)-like per configuration (bucket grids, never a sc
 
 from __future__ import annotations
 
-import importlib
 import math
 import time
 from collections.abc import Callable
@@ -18,25 +17,21 @@ from typing import Any
 import numpy as np
 
 from . import artifact
-from .cages import MaximalCage, MinimalCage
+from .cages import CageTable
 from .errors import ArtifactError, InvalidConfigurationError
 from .geometry import DEFAULT_MAX_VERTICES, CagingObject, make_object
+from .models import SQUEEZE_METHODS, STRETCH_METHOD, CageModel, model_class
 from .predicates import EdgeGrid, build_edge_grid, strictly_inside
 
 __all__ = ["Analysis", "QueryResult", "analyze", "FORMAT_VERSION", "METHODS"]
 
 #: Bump whenever artifacts or answers change: it is part of the service's content hash.
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3
 
-METHODS = {"convex": ("solver.convex", "ConvexSqueeze"), "edges": ("solver.squeeze", "EdgePairSqueeze")}
-_STRETCH = ("solver.stretch", "VertexPairStretch")
+#: The maximal-cage (squeeze) methods of :func:`analyze`, the default first (models in :mod:`solver.models`).
+METHODS = SQUEEZE_METHODS
 
 Progress = Callable[[float, str], None] | None
-
-
-def _model(spec: tuple[str, str]) -> Any:
-    module, name = spec
-    return getattr(importlib.import_module(module), name)
 
 
 @dataclass(frozen=True, eq=False)
@@ -78,8 +73,8 @@ class Analysis:
         obj: CagingObject,
         grid: EdgeGrid,
         method: str,
-        squeeze: Any | None,
-        stretch: Any | None,
+        squeeze: CageModel | None,
+        stretch: CageModel | None,
         timings: dict[str, float] | None = None,
     ) -> None:
         self.object = obj
@@ -94,12 +89,14 @@ class Analysis:
         return self.object.finger_radius
 
     @property
-    def maximal_cages(self) -> list[MaximalCage]:
-        return list(self.squeeze.cages) if self.squeeze is not None else []
+    def maximal_cages(self) -> CageTable:
+        """The maximal cages, strongest first (an empty table when ``maximal=False``)."""
+        return self.squeeze.cages if self.squeeze is not None else CageTable.empty("maximal")
 
     @property
-    def minimal_cages(self) -> list[MinimalCage]:
-        return list(self.stretch.cages) if self.stretch is not None else []
+    def minimal_cages(self) -> CageTable:
+        """The minimal cages, strongest first (an empty table when ``minimal=False``)."""
+        return self.stretch.cages if self.stretch is not None else CageTable.empty("minimal")
 
     @property
     def counts(self) -> dict[str, int]:
@@ -117,7 +114,7 @@ class Analysis:
         """Convex method only: cells B with δ of the piece (cell(u), B) and its cage id (see ConvexSqueeze)."""
         if self.method != "convex" or self.squeeze is None:
             raise ValueError("exact squeeze regions need the convex method with maximal cages analysed")
-        return self.squeeze.squeeze_cells_for(u)
+        return self.squeeze.squeeze_cells_for(u)  # type: ignore[attr-defined]
 
     def query(self, u: Any, v: Any = None) -> QueryResult:
         """Answer configurations: ``query(U, V)`` with (N, 2) arrays, or ``query(C)`` with C of shape (N, 2, 2)."""
@@ -171,8 +168,8 @@ class Analysis:
         verts = a["obj_vertices"]
         obj = CagingObject(tuple(verts[off[i] : off[i + 1]] for i in range(len(off) - 1)), meta["finger_radius"])
         grid = EdgeGrid.from_arrays({k[5:]: v for k, v in a.items() if k.startswith("grid_")})
-        squeeze = _model(METHODS[meta["method"]]).from_arrays(a) if meta["maximal"] else None
-        stretch = _model(_STRETCH).from_arrays(a) if meta["minimal"] else None
+        squeeze = model_class(meta["method"]).from_arrays(a) if meta["maximal"] else None
+        stretch = model_class(STRETCH_METHOD).from_arrays(a) if meta["minimal"] else None
         return cls(obj, grid, meta["method"], squeeze, stretch, meta.get("timings"))
 
 
@@ -235,15 +232,15 @@ def analyze(
     squeeze = stretch = None
     if maximal:
         t0 = time.perf_counter()
-        squeeze = _model(METHODS[method]).build(obj, grid, stage(0.02, split))
+        squeeze = model_class(method).build(obj, grid, stage(0.02, split))
         timings["maximal"] = time.perf_counter() - t0
     if minimal:
         t0 = time.perf_counter()
-        stretch = _model(_STRETCH).build(obj, grid, stage(split if maximal else 0.02, 1.0))
+        stretch = model_class(STRETCH_METHOD).build(obj, grid, stage(split if maximal else 0.02, 1.0))
         timings["minimal"] = time.perf_counter() - t0
     for model in (squeeze, stretch):
         if model is not None:
-            timings.update({k: float(v) for k, v in getattr(model, "timings", {}).items() if k not in timings})
+            timings.update({k: float(v) for k, v in model.timings.items() if k not in timings})
     if progress:
         progress(1.0, "done")
     return Analysis(obj, grid, method, squeeze, stretch, timings)

@@ -1,27 +1,51 @@
-"""Cages from a propagated piece graph: which pieces hold a caging set, and how they group (thesis V.4, VI.6).
+"""Cages from a propagated piece graph, and the columnar table that holds them (thesis V.4, VI.6).
 
 A piece P holds a non-empty caging set when its extreme separation is strictly inside its critical value:
 for squeeze, the least separation in P is below δ_P; for stretch, the greatest separation is above δ⁻_P. Pieces
-that share a disjoint-set root form one cage. Cages are numbered in a canonical order (strongest first, then by
-grasp) so that ids do not depend on how a method numbers its pieces.
+that share a disjoint-set root form one cage (:func:`form_cages`).
+
+Every cage list is one :class:`CageTable`: numpy columns for the critical value (d⁺ or d⁻), the grasp (u, v,
+separation), the margin, and the member pieces as a ragged column (``piece_offsets`` into ``pieces``). A row is
+a cage; its row number is its id. Rows are ranked strongest first — by margin (d⁺ − separation for maximal
+cages, separation − d⁻ for minimal ones), then by the critical value, then by the grasp's midpoint — where
+values closer than the object's tolerance count as equal (:func:`tie_ranks`), so the order does not depend on
+rounding, on the scale of the object, or on which method computed the cages. ``table[i]`` gives one light row
+(:class:`MaximalCage` / :class:`MinimalCage`); slicing and filtering give tables again, never per-cage objects.
+The table is dimension-agnostic: grasp points have D coordinates (D = 2 for planar objects).
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
-__all__ = ["Grasp", "MaximalCage", "MinimalCage", "form_cages", "make_cages", "cages_to_arrays", "cages_from_arrays"]
+__all__ = [
+    "Kind",
+    "Grasp",
+    "MaximalCage",
+    "MinimalCage",
+    "CageTable",
+    "CageGroups",
+    "form_cages",
+    "tie_ranks",
+    "index_dtype",
+    "ragged_take",
+]
+
+Kind = Literal["maximal", "minimal"]
+_CRITICAL = {"maximal": "d_plus", "minimal": "d_minus"}
+_COLUMNS = ("critical", "grasp_u", "grasp_v", "separation", "margin", "piece_offsets", "pieces")
 
 
 @dataclass(frozen=True)
 class Grasp:
     """A configuration of a cage where squeezing (or stretching) ends: fingers at u and v."""
 
-    u: tuple[float, float]
-    v: tuple[float, float]
+    u: tuple[float, ...]
+    v: tuple[float, ...]
     separation: float
 
     def to_dict(self) -> dict[str, object]:
@@ -30,17 +54,23 @@ class Grasp:
 
 @dataclass(frozen=True, eq=False)
 class MaximalCage:
-    """A maximal (squeezing) cage: caged while the separation stays below ``d_plus``."""
+    """One row of a maximal (squeezing) cage table: caged while the separation stays below ``d_plus``."""
 
     cage_id: int
     d_plus: float
     grasp: Grasp
     pieces: np.ndarray  # (m, 2) element indices of the member pieces
 
+    @property
+    def margin(self) -> float:
+        """d⁺ − the grasp's separation: how far the fingers may open from the grasp and stay caged."""
+        return self.d_plus - self.grasp.separation
+
     def to_dict(self) -> dict[str, object]:
         return {
             "cage_id": self.cage_id,
             "d_plus": self.d_plus,
+            "margin": self.margin,
             "grasp": self.grasp.to_dict(),
             "pieces": self.pieces.tolist(),
         }
@@ -48,20 +78,386 @@ class MaximalCage:
 
 @dataclass(frozen=True, eq=False)
 class MinimalCage:
-    """A minimal (stretching) cage: caged while the separation stays above ``d_minus``."""
+    """One row of a minimal (stretching) cage table: caged while the separation stays above ``d_minus``."""
 
     cage_id: int
     d_minus: float
     grasp: Grasp
     pieces: np.ndarray
 
+    @property
+    def margin(self) -> float:
+        """The grasp's separation − d⁻: how far the fingers may close from the grasp and stay caged."""
+        return self.grasp.separation - self.d_minus
+
     def to_dict(self) -> dict[str, object]:
         return {
             "cage_id": self.cage_id,
             "d_minus": self.d_minus,
+            "margin": self.margin,
             "grasp": self.grasp.to_dict(),
             "pieces": self.pieces.tolist(),
         }
+
+
+# --- small vectorized helpers ---------------------------------------------------------------------------
+
+
+def index_dtype(bound: int) -> np.dtype:
+    """The smallest signed integer dtype that holds every index in ``[0, bound)``."""
+    for dt in (np.int8, np.int16, np.int32):
+        if bound - 1 <= np.iinfo(dt).max:
+            return np.dtype(dt)
+    return np.dtype(np.int64)
+
+
+def ragged_take(offsets: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Gather rows of a ragged column: the new offsets (from 0) and the element index of each gathered value.
+
+    Row ``rows[k]`` of the ragged column (``offsets`` into some values array) becomes row k; the values to
+    take are ``values[index]``. No loop over rows.
+    """
+    rows = np.asarray(rows, dtype=np.int64)
+    start = offsets[rows].astype(np.int64, copy=False)
+    lens = offsets[rows + 1].astype(np.int64, copy=False) - start
+    new = np.zeros(len(rows) + 1, dtype=np.int64)
+    np.cumsum(lens, out=new[1:])
+    index = np.arange(int(new[-1]), dtype=np.int64) + np.repeat(start - new[:-1], lens)
+    return new, index
+
+
+def tie_ranks(x: np.ndarray, eps: float) -> np.ndarray:
+    """Dense ranks of ``x`` (ascending) in which values that chain within ``eps`` of each other share a rank.
+
+    Sorted values whose gap is at most ``eps`` fall into one class. Used to order cages so that values equal up
+    to the object's tolerance are ties broken by the next key, whatever rounding path produced them.
+    """
+    x = np.asarray(x, dtype=np.float64)
+    order = np.argsort(x, kind="stable")
+    xs = x[order]
+    new = np.empty(len(xs), dtype=np.bool_)
+    if len(xs):
+        new[0] = True
+        np.greater(np.diff(xs), eps, out=new[1:])
+    rank = np.empty(len(xs), dtype=np.int64)
+    rank[order] = np.cumsum(new) - 1
+    return rank
+
+
+# --- the table --------------------------------------------------------------------------------------------
+
+
+class CageTable:
+    """The cages of one problem as columns; row i is the cage with id ``cage_id[i]`` (its rank, 0 = strongest).
+
+    Columns (m cages, D the dimension of grasp points, P the pieces of all cages together):
+
+    ``critical``       (m,) float64: d⁺ of a maximal cage, d⁻ of a minimal one (also as ``d_plus`` / ``d_minus``)
+    ``grasp_u``        (m, D) float64: finger 1 of the grasp (where squeezing or stretching ends)
+    ``grasp_v``        (m, D) float64: finger 2 of the grasp
+    ``separation``     (m,) float64: |u − v| of the grasp
+    ``margin``         (m,) float64: d⁺ − separation (maximal) or separation − d⁻ (minimal), > the tolerance
+    ``piece_offsets``  (m+1,) int64: cage i's pieces are ``pieces[piece_offsets[i]:piece_offsets[i+1]]``
+    ``pieces``         (P, 2) the smallest signed integer dtype that holds the element indices: the member
+                       pieces as element pairs (cells, edges or vertices, depending on the method)
+    ``cage_id``        (m,) int64: the row's id, ``arange(m)`` for a whole table (implied, never stored)
+
+    ``len(t)``; ``t[i]`` one row (:class:`MaximalCage` / :class:`MinimalCage`); ``t[a:b]`` a table view of
+    those rows (ids kept); ``t[idx]`` / ``t.take(idx)`` the rows at an integer array (or boolean mask);
+    ``t.filter(min_margin=x)`` the cages whose margin is at least x; ``t.pieces_of(i)``; iteration yields
+    rows. ``to_arrays(prefix)`` / ``from_arrays(prefix, arrays, kind)`` (de)serialise it without copies.
+    """
+
+    __slots__ = ("kind", *_COLUMNS, "_ids", "_first")
+
+    kind: Kind
+    critical: np.ndarray
+    grasp_u: np.ndarray
+    grasp_v: np.ndarray
+    separation: np.ndarray
+    margin: np.ndarray
+    piece_offsets: np.ndarray
+    pieces: np.ndarray
+
+    def __init__(
+        self,
+        kind: Kind,
+        critical: np.ndarray,
+        grasp_u: np.ndarray,
+        grasp_v: np.ndarray,
+        separation: np.ndarray,
+        margin: np.ndarray,
+        piece_offsets: np.ndarray,
+        pieces: np.ndarray,
+        *,
+        cage_id: np.ndarray | None = None,
+        first: int = 0,
+    ) -> None:
+        if kind not in _CRITICAL:
+            raise ValueError(f"kind must be 'maximal' or 'minimal', got {kind!r}")
+        m = len(critical)
+        if grasp_u.ndim != 2 or grasp_u.shape != grasp_v.shape or len(grasp_u) != m:
+            raise ValueError(f"grasp_u and grasp_v must both have shape ({m}, D), got {grasp_u.shape}, {grasp_v.shape}")
+        if len(separation) != m or len(margin) != m or len(piece_offsets) != m + 1:
+            raise ValueError("separation, margin (m,) and piece_offsets (m+1,) must match critical (m,)")
+        if pieces.ndim != 2:
+            raise ValueError(f"pieces must have shape (P, k), got {pieces.shape}")
+        if cage_id is not None and len(cage_id) != m:
+            raise ValueError("cage_id must have one entry per cage")
+        self.kind = kind
+        self.critical = critical
+        self.grasp_u = grasp_u
+        self.grasp_v = grasp_v
+        self.separation = separation
+        self.margin = margin
+        self.piece_offsets = piece_offsets
+        self.pieces = pieces
+        self._ids = cage_id
+        self._first = int(first)
+
+    @classmethod
+    def empty(cls, kind: Kind, dim: int = 2, piece_dtype: Any = np.int8) -> CageTable:
+        """A table without cages (grasp points of dimension ``dim``)."""
+        f = np.zeros(0, dtype=np.float64)
+        g = np.zeros((0, dim), dtype=np.float64)
+        return cls(kind, f, g, g, f, f, np.zeros(1, dtype=np.int64), np.zeros((0, 2), dtype=piece_dtype))
+
+    # --- shape and ids ---------------------------------------------------------------------------------
+
+    def __len__(self) -> int:
+        return int(self.critical.shape[0])
+
+    @property
+    def dim(self) -> int:
+        """The dimension D of the grasp points."""
+        return int(self.grasp_u.shape[1])
+
+    @property
+    def cage_id(self) -> np.ndarray:
+        """(m,) int64 ids of the rows (the rank of each cage in its whole table)."""
+        if self._ids is not None:
+            return self._ids
+        return np.arange(self._first, self._first + len(self), dtype=np.int64)
+
+    @property
+    def critical_name(self) -> str:
+        """``"d_plus"`` for maximal cages, ``"d_minus"`` for minimal ones (the product's field names)."""
+        return _CRITICAL[self.kind]
+
+    @property
+    def d_plus(self) -> np.ndarray:
+        if self.kind != "maximal":
+            raise AttributeError("minimal cages have d_minus, not d_plus")
+        return self.critical
+
+    @property
+    def d_minus(self) -> np.ndarray:
+        if self.kind != "minimal":
+            raise AttributeError("maximal cages have d_plus, not d_minus")
+        return self.critical
+
+    def __repr__(self) -> str:
+        return f"CageTable({self.kind}, {len(self)} cages, D={self.dim})"
+
+    # --- rows and views --------------------------------------------------------------------------------
+
+    def pieces_of(self, i: int) -> np.ndarray:
+        """The member pieces of row i as a (k, 2) view."""
+        i = self._row(i)
+        return self.pieces[int(self.piece_offsets[i]) : int(self.piece_offsets[i + 1])]
+
+    def _row(self, i: int) -> int:
+        m = len(self)
+        j = int(i) + m if int(i) < 0 else int(i)
+        if not 0 <= j < m:
+            raise IndexError(f"cage row {i} out of range for {m} cages")
+        return j
+
+    def row(self, i: int) -> MaximalCage | MinimalCage:
+        """Row i as a light record (its own Python objects; use the columns for many rows)."""
+        i = self._row(i)
+        cid = self._first + i if self._ids is None else int(self._ids[i])
+        grasp = Grasp(
+            tuple(float(x) for x in self.grasp_u[i]),
+            tuple(float(x) for x in self.grasp_v[i]),
+            float(self.separation[i]),
+        )
+        cls = MaximalCage if self.kind == "maximal" else MinimalCage
+        return cls(cid, float(self.critical[i]), grasp, self.pieces_of(i))
+
+    def __getitem__(self, key: Any) -> Any:
+        if isinstance(key, int | np.integer):
+            return self.row(int(key))
+        if isinstance(key, slice):
+            start, stop, step = key.indices(len(self))
+            if step != 1:
+                return self.take(np.arange(start, stop, step))
+            return self._slice(start, max(start, stop))
+        return self.take(key)
+
+    def __iter__(self) -> Iterator[Any]:
+        for i in range(len(self)):
+            yield self.row(i)
+
+    def _slice(self, a: int, b: int) -> CageTable:
+        off = self.piece_offsets
+        lo, hi = int(off[a]), int(off[b])
+        return CageTable(
+            self.kind,
+            self.critical[a:b],
+            self.grasp_u[a:b],
+            self.grasp_v[a:b],
+            self.separation[a:b],
+            self.margin[a:b],
+            off[a : b + 1] - lo if lo else off[a : b + 1],
+            self.pieces[lo:hi],
+            cage_id=None if self._ids is None else self._ids[a:b],
+            first=self._first + a,
+        )
+
+    def take(self, rows: Any) -> CageTable:
+        """The rows at ``rows`` (an integer array, or a boolean mask of length m), in that order, ids kept."""
+        idx = np.asarray(rows)
+        if idx.dtype == np.bool_:
+            if idx.shape != (len(self),):
+                raise IndexError(f"a boolean mask must have shape ({len(self)},), got {idx.shape}")
+            idx = np.flatnonzero(idx)
+        idx = idx.astype(np.int64, copy=False).ravel()
+        m = len(self)
+        if len(idx) and (idx.min() < -m or idx.max() >= m):
+            raise IndexError(f"cage rows out of range for {m} cages")
+        idx = np.where(idx < 0, idx + m, idx)
+        # a run of consecutive rows stays a view (and keeps implied ids)
+        if len(idx) and int(idx[-1]) - int(idx[0]) == len(idx) - 1 and np.all(np.diff(idx) == 1):
+            return self._slice(int(idx[0]), int(idx[-1]) + 1)
+        offsets, elements = ragged_take(self.piece_offsets, idx)
+        return CageTable(
+            self.kind,
+            self.critical[idx],
+            self.grasp_u[idx],
+            self.grasp_v[idx],
+            self.separation[idx],
+            self.margin[idx],
+            offsets,
+            self.pieces[elements],
+            cage_id=self.cage_id[idx],
+        )
+
+    def filter(self, min_margin: float | None = None) -> CageTable:
+        """The cages whose margin is at least ``min_margin`` (all of them for None), in rank order."""
+        if min_margin is None:
+            return self
+        return self.take(self.margin >= float(min_margin))
+
+    # --- columns for serialisation ---------------------------------------------------------------------
+
+    def columns(self, pieces: bool = True) -> dict[str, np.ndarray]:
+        """The columns under the product's names: ``cage_id``, ``d_plus`` or ``d_minus``, ``margin``,
+        ``grasp_u``, ``grasp_v``, ``separation`` and (unless ``pieces=False``) ``piece_offsets``, ``pieces``."""
+        out = {
+            "cage_id": self.cage_id,
+            self.critical_name: self.critical,
+            "margin": self.margin,
+            "grasp_u": self.grasp_u,
+            "grasp_v": self.grasp_v,
+            "separation": self.separation,
+        }
+        if pieces:
+            out["piece_offsets"] = self.piece_offsets
+            out["pieces"] = self.pieces
+        return out
+
+    def to_arrays(self, prefix: str) -> dict[str, np.ndarray]:
+        """The columns as named arrays for an artifact (``prefix`` + column name); ids only when not implied."""
+        out = {f"{prefix}{name}": getattr(self, name) for name in _COLUMNS}
+        if self._ids is not None or self._first:
+            out[f"{prefix}cage_id"] = self.cage_id
+        return out
+
+    @classmethod
+    def from_arrays(cls, prefix: str, arrays: Mapping[str, np.ndarray], kind: Kind) -> CageTable:
+        """The table of :meth:`to_arrays` (views of the arrays: nothing is copied, no per-cage object made)."""
+        cols = [arrays[f"{prefix}{name}"] for name in _COLUMNS]
+        return cls(kind, *cols, cage_id=arrays.get(f"{prefix}cage_id"))
+
+
+# --- forming cages ----------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class CageGroups:
+    """The caging pieces grouped into cages (not yet ranked): per group its critical value, its grasp piece
+    (the member of least, for squeeze, or greatest, for stretch, extreme separation) and its members."""
+
+    squeeze: bool
+    n_pieces: int
+    critical: np.ndarray  # (g,) float64
+    best: np.ndarray  # (g,) int64 piece index of the grasp piece
+    offsets: np.ndarray  # (g+1,) int64 into members
+    members: np.ndarray  # int64 piece indices, grouped
+
+    def __len__(self) -> int:
+        return int(self.critical.shape[0])
+
+    def table(
+        self,
+        grasp_u: np.ndarray,
+        grasp_v: np.ndarray,
+        separation: np.ndarray,
+        pieces: np.ndarray,
+        n_elements: int,
+        tol: float,
+    ) -> tuple[CageTable, np.ndarray]:
+        """Rank the groups strongest first and lay them out as a :class:`CageTable`.
+
+        ``grasp_u``, ``grasp_v``, ``separation`` are the grasps of the groups' grasp pieces (in group order);
+        ``pieces`` (len(members), 2) are the element pairs of ``members`` (the elements are < ``n_elements``).
+        Returns the table and, per piece, its cage id (-1 for pieces in no cage).
+        """
+        g = len(self)
+        kind: Kind = "maximal" if self.squeeze else "minimal"
+        cage_of = np.full(self.n_pieces, -1, dtype=np.int64)
+        dt = index_dtype(n_elements)
+        if g == 0:
+            return CageTable.empty(kind, grasp_u.shape[1] if grasp_u.ndim == 2 else 2, dt), cage_of
+        crit = self.critical
+        margin = (crit - separation) if self.squeeze else (separation - crit)
+        order = _rank(crit, margin, grasp_u, grasp_v, self.best, self.squeeze, tol)
+        offsets, elements = ragged_take(self.offsets, order)
+        members = self.members[elements]
+        cage_of[members] = np.repeat(np.arange(g, dtype=np.int64), np.diff(offsets))
+        table = CageTable(
+            kind,
+            np.ascontiguousarray(crit[order], dtype=np.float64),
+            np.ascontiguousarray(grasp_u[order], dtype=np.float64),
+            np.ascontiguousarray(grasp_v[order], dtype=np.float64),
+            np.ascontiguousarray(separation[order], dtype=np.float64),
+            np.ascontiguousarray(margin[order], dtype=np.float64),
+            offsets,
+            np.ascontiguousarray(pieces[elements], dtype=dt),
+        )
+        return table, cage_of
+
+
+def _rank(
+    crit: np.ndarray,
+    margin: np.ndarray,
+    grasp_u: np.ndarray,
+    grasp_v: np.ndarray,
+    best: np.ndarray,
+    squeeze: bool,
+    tol: float,
+) -> np.ndarray:
+    """The strongest-first order of cages: margin (descending), then d⁺ descending / d⁻ ascending, then the
+    grasp's midpoint coordinate by coordinate; values within ``tol`` tie (scale-invariant: tol is the object's
+    tolerance), and the method's grasp piece index settles exact ties deterministically."""
+    mid = 0.5 * (grasp_u + grasp_v)
+    keys = [best]
+    for k in reversed(range(mid.shape[1])):
+        keys.append(tie_ranks(mid[:, k], tol))
+    keys.append(tie_ranks(-crit if squeeze else crit, tol))
+    keys.append(tie_ranks(-margin, tol))
+    return np.lexsort(keys)
 
 
 def form_cages(
@@ -70,7 +466,7 @@ def form_cages(
     extreme: np.ndarray,
     squeeze: bool,
     tol: float = 0.0,
-) -> tuple[np.ndarray, list[tuple[float, np.ndarray, int]]]:
+) -> CageGroups:
     """Group caging pieces into cages.
 
     Parameters
@@ -89,75 +485,20 @@ def form_cages(
 
     Returns
     -------
-    cage_of : per piece, the cage id or -1.
-    cages : per cage id, ``(critical value, member piece indices, index of the grasp piece)``, where the grasp
-        piece is the member of least (squeeze) or greatest (stretch) extreme separation.
+    The groups (one per cage, unranked); :meth:`CageGroups.table` ranks them once the method has computed the
+    grasps of their grasp pieces (``groups.best``).
     """
     caging = (extreme < delta - tol) if squeeze else (extreme > delta + tol)
     caging &= np.isfinite(delta)
     members = np.flatnonzero(caging)
-    cage_of = np.full(len(delta), -1, dtype=np.int64)
     if len(members) == 0:
-        return cage_of, []
+        z = np.zeros(0, dtype=np.int64)
+        return CageGroups(squeeze, len(delta), np.zeros(0), z, np.zeros(1, dtype=np.int64), z)
     ext = extreme[members] if squeeze else -extreme[members]
     order = np.lexsort((members, ext, root[members]))  # by root, then best extreme first
     members = members[order]
     r = root[members]
     first = np.flatnonzero(np.r_[True, r[1:] != r[:-1]])
-    bounds = np.r_[first, len(members)]
+    offsets = np.r_[first, len(members)].astype(np.int64)
     best = members[first]
-    crit = delta[best]
-    margin = (crit - extreme[best]) if squeeze else (extreme[best] - crit)
-    # strongest first: the largest margin between critical value and grasp separation, then the value itself
-    rank = np.lexsort((np.round(-crit if squeeze else crit, 9), np.round(-margin, 9)))
-    cid_of_group = np.empty(len(rank), dtype=np.int64)
-    cid_of_group[rank] = np.arange(len(rank))
-    cage_of[members] = np.repeat(cid_of_group, np.diff(bounds))
-    lo, hi = bounds[rank].tolist(), bounds[rank + 1].tolist()
-    crit_l, best_l = crit[rank].tolist(), best[rank].tolist()
-    groups = [(crit_l[k], members[lo[k] : hi[k]], best_l[k]) for k in range(len(rank))]
-    return cage_of, groups
-
-
-def make_cages(
-    groups: list[tuple[float, np.ndarray, int]],
-    pieces: np.ndarray,
-    grasps: list[Grasp],
-    squeeze: bool,
-) -> list[Any]:
-    """Cage records from :func:`form_cages` groups; ``pieces`` maps a piece index to its element pair."""
-    cls = MaximalCage if squeeze else MinimalCage
-    return [
-        cls(cid, crit, grasp, pieces[idx])
-        for cid, ((crit, idx, _), grasp) in enumerate(zip(groups, grasps, strict=True))
-    ]
-
-
-def cages_to_arrays(prefix: str, cages: list) -> dict[str, np.ndarray]:
-    """Flat arrays of a cage list, for the artifact (see :func:`cages_from_arrays`)."""
-    m = len(cages)
-    sizes = np.array([len(c.pieces) for c in cages], dtype=np.int64)
-    return {
-        f"{prefix}critical": np.array([c.d_plus if isinstance(c, MaximalCage) else c.d_minus for c in cages]),
-        f"{prefix}grasp": np.array([[*c.grasp.u, *c.grasp.v, c.grasp.separation] for c in cages]).reshape(m, 5),
-        f"{prefix}offsets": np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64),
-        f"{prefix}pieces": (
-            np.concatenate([c.pieces for c in cages]).astype(np.int64) if m else np.zeros((0, 2), np.int64)
-        ),
-    }
-
-
-def cages_from_arrays(prefix: str, a: dict[str, np.ndarray], squeeze: bool) -> list:
-    cls = MaximalCage if squeeze else MinimalCage
-    crit, grasp, off, pcs = (a[f"{prefix}{k}"] for k in ("critical", "grasp", "offsets", "pieces"))
-    return [
-        cls(
-            i,
-            float(crit[i]),
-            Grasp(
-                (float(grasp[i, 0]), float(grasp[i, 1])), (float(grasp[i, 2]), float(grasp[i, 3])), float(grasp[i, 4])
-            ),
-            pcs[off[i] : off[i + 1]],
-        )
-        for i in range(len(crit))
-    ]
+    return CageGroups(squeeze, len(delta), np.asarray(delta[best], dtype=np.float64), best, offsets, members)

@@ -13,11 +13,12 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
+from typing import ClassVar
 
 import numba as nb
 import numpy as np
 
-from .cages import Grasp, MaximalCage, cages_from_arrays, cages_to_arrays, form_cages, make_cages
+from .cages import CageTable, Kind, form_cages
 from .geometry import CagingObject
 from .predicates import EdgeGrid, point_segment_distance, segment_segment_distance
 from .propagate import bottleneck
@@ -32,13 +33,15 @@ class ConvexSqueeze:
     """The convex-cell piece graph of an object, propagated: δ per cell pair and the maximal cages."""
 
     method = "convex"
+    kind: ClassVar[Kind] = "maximal"
+    prefix: ClassVar[str] = "cx_"
 
     def __init__(
         self,
         part: ConvexPartition,
         delta: np.ndarray,
         cage_of: np.ndarray,
-        cages: list[MaximalCage],
+        cages: CageTable,
         locator: dict[str, np.ndarray],
         timings: dict[str, float],
     ) -> None:
@@ -79,13 +82,13 @@ class ConvexSqueeze:
         t0 = time.perf_counter()
         extreme = _cell_pair_distances(part.elements, part.cell_start)
         timings["convex_piece_minima"] = time.perf_counter() - t0
-        cage_of, groups = form_cages(delta, root, extreme, squeeze=True, tol=obj.tol)
-        pairs = _pairs(r)
-        grasps = _grasp_list(part, pairs[[best for _, _, best in groups]].reshape(-1, 2))
-        cages = make_cages(groups, pairs, grasps, squeeze=True)
+        t0 = time.perf_counter()
+        groups = form_cages(delta, root, extreme, squeeze=True, tol=obj.tol)
+        u, v, sep = _grasp_arrays(part, _untri(groups.best, r))
+        cages, cage_of = groups.table(u, v, sep, _untri(groups.members, r), r, obj.tol)
         locator = _build_locator(part)
         timings["convex_cages"] = time.perf_counter() - t0
-        return cls(part, delta, cage_of, cages, locator, timings)  # type: ignore[arg-type]
+        return cls(part, delta, cage_of, cages, locator, timings)
 
     # --- queries ---------------------------------------------------------------------------------------
 
@@ -143,7 +146,7 @@ class ConvexSqueeze:
             "cx_cage_of": self.cage_of,
         }
         out.update({f"cx_loc_{k}": v for k, v in self.locator.items()})
-        out.update(cages_to_arrays("cx_cage_", self.cages))
+        out.update(self.cages.to_arrays("cx_cage_"))
         return out
 
     @classmethod
@@ -160,7 +163,7 @@ class ConvexSqueeze:
             boundary_cells=a["cx_boundary_cells"],
         )
         locator = {k[len("cx_loc_") :]: v for k, v in a.items() if k.startswith("cx_loc_")}
-        cages = cages_from_arrays("cx_cage_", a, squeeze=True)
+        cages = CageTable.from_arrays("cx_cage_", a, "maximal")
         return cls(part, a["cx_delta"], a["cx_cage_of"], cages, locator, {})
 
 
@@ -174,9 +177,16 @@ def _tri(i: np.ndarray, j: np.ndarray, r: int) -> np.ndarray:
     return i * r - (i * (i - 1)) // 2 + (j - i)
 
 
-def _pairs(r: int) -> np.ndarray:
-    i, j = np.triu_indices(r)
-    return np.stack([i, j], axis=1).astype(np.int64)
+def _untri(p: np.ndarray, r: int) -> np.ndarray:
+    """The cell pairs (i, j), i <= j, of piece indices ``p`` (the inverse of :func:`_tri`), as (len(p), 2)."""
+    p = np.asarray(p, dtype=np.int64)
+    b = 2 * r + 1
+    # i is the largest row whose first index i*r - i(i-1)/2 is <= p; the float root is corrected by one step
+    i = np.floor((b - np.sqrt(np.maximum(b * b - 8.0 * p, 0.0))) / 2).astype(np.int64)
+    i = np.clip(i, 0, r - 1)
+    i -= _tri(i, i, r) > p
+    i += (i + 1 < r) & (_tri(np.minimum(i + 1, r - 1), np.minimum(i + 1, r - 1), r) <= p)
+    return np.stack([i, p - _tri(i, i, r) + i], axis=1)
 
 
 # --- distances between boundary elements (segments and rays) -----------------------------------------------
@@ -312,12 +322,12 @@ def _grasps(elements, cell_start, I, J, out):
         out[k, 4] = best
 
 
-def _grasp_list(part: ConvexPartition, pieces: np.ndarray) -> list[Grasp]:
-    """The least-separation configuration of each piece (cell i, cell j)."""
+def _grasp_arrays(part: ConvexPartition, pieces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The least-separation configuration (u, v, separation) of each piece (cell i, cell j)."""
     out = np.empty((len(pieces), 5))
     if len(pieces):
         _grasps(part.elements, part.cell_start, pieces[:, 0].copy(), pieces[:, 1].copy(), out)
-    return [Grasp((float(a), float(b)), (float(c), float(d)), float(s)) for a, b, c, d, s in out]
+    return out[:, 0:2], out[:, 2:4], out[:, 4]
 
 
 # --- point location of cells: a bucket grid over the free triangles -----------------------------------------

@@ -34,12 +34,12 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from typing import Literal, Self
+from typing import ClassVar, Literal, Self
 
 import numba as nb
 import numpy as np
 
-from .cages import Grasp, MaximalCage, cages_from_arrays, cages_to_arrays, form_cages, make_cages
+from .cages import CageTable, Kind, form_cages
 from .errors import LimitExceededError
 from .geometry import CagingObject
 from .predicates import (
@@ -534,14 +534,16 @@ class EdgePairSqueeze:
     complete transition set never leaves: ``stats["unreachable_pieces"]``).
     """
 
-    prefix = "sq_"
+    method = "edges"
+    kind: ClassVar[Kind] = "maximal"
+    prefix: ClassVar[str] = "sq_"
 
     def __init__(
         self,
         n: int,
         cell: np.ndarray,
         cell_cage: np.ndarray,
-        cages: list[MaximalCage],
+        cages: CageTable,
         transitions: Transitions,
         timings: dict[str, float] | None = None,
         stats: dict[str, int] | None = None,
@@ -550,7 +552,6 @@ class EdgePairSqueeze:
         self.cell = cell  # sorted piece ids of the caging pieces
         self.cell_cage = cell_cage  # their cage ids
         self.cages = cages
-        self._critical = np.array([c.d_plus for c in cages] + [math.inf], dtype=np.float64)
         self.transitions = transitions
         self.timings: dict[str, float] = timings or {}
         self.stats: dict[str, int] = stats or {}
@@ -638,12 +639,12 @@ class EdgePairSqueeze:
         edges = piece_edges(cell)
         extreme = np.empty(len(cell), dtype=np.float64)
         _edge_distances(V, nxt, edges, grid.tol, extreme)
-        cage_of, groups = form_cages(delta[cell], root[cell], extreme, squeeze=True)
-        best = np.array([b for _, _, b in groups], dtype=np.int64)
-        pairs = np.empty((len(best), 5), dtype=np.float64)
-        _closest_pairs(V, nxt, edges[best], grid.tol, pairs)
-        grasps = [Grasp((float(r[0]), float(r[1])), (float(r[2]), float(r[3])), float(r[4])) for r in pairs]
-        cages = make_cages(groups, edges, grasps, squeeze=True)
+        groups = form_cages(delta[cell], root[cell], extreme, squeeze=True, tol=grid.tol)
+        pairs = np.empty((len(groups), 5), dtype=np.float64)
+        _closest_pairs(V, nxt, edges[groups.best], grid.tol, pairs)
+        cages, cage_of = groups.table(
+            pairs[:, 0:2], pairs[:, 2:4], pairs[:, 4], edges[groups.members], n, grid.tol
+        )
         stage(1.0, "squeeze: done", "squeeze_cages")
         stats = {
             "pieces": n_pieces,
@@ -652,7 +653,7 @@ class EdgePairSqueeze:
             "caging_pieces": int(len(cell)),
             "unreachable_pieces": unreachable,
         }
-        return cls(n, cell, cage_of.astype(np.int32), cages, transitions, timings, stats)  # type: ignore[arg-type]
+        return cls(n, cell, cage_of.astype(np.int32), cages, transitions, timings, stats)
 
     # ------------------------------------------------------------------------------------- query
     def query(self, grid: EdgeGrid, U: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -678,12 +679,13 @@ class EdgePairSqueeze:
         aj = self._other_edge_at_hit(grid, ej, V[sel] - tj[:, None] * unit)
         best_d = np.full(len(sel), -np.inf)
         best_c = np.full(len(sel), -1, dtype=np.int64)
+        critical = self.cages.critical  # every kept piece is in a cage: cell_cage >= 0
         for x in (ei, ai):
             for y in (ej, aj):
                 p = piece_index(x, y)
                 k = np.minimum(np.searchsorted(self.cell, p), len(self.cell) - 1)
                 found = self.cell[k] == p
-                d = np.where(found, self._critical[self.cell_cage[k]], -np.inf)
+                d = np.where(found, critical[self.cell_cage[k]], -np.inf)
                 better = d > best_d
                 best_d = np.where(better, d, best_d)
                 best_c = np.where(better & found, self.cell_cage[k], best_c)
@@ -709,7 +711,7 @@ class EdgePairSqueeze:
             f"{p}cell": self.cell,
             f"{p}cell_cage": self.cell_cage,
         }
-        out.update(cages_to_arrays(p, self.cages))
+        out.update(self.cages.to_arrays(f"{p}cage_"))
         return out
 
     @classmethod
@@ -720,7 +722,7 @@ class EdgePairSqueeze:
             int(meta[0]),
             np.asarray(a[f"{p}cell"], dtype=np.int64),
             np.asarray(a[f"{p}cell_cage"], dtype=np.int32),
-            cages_from_arrays(p, a, squeeze=True),
+            CageTable.from_arrays(f"{p}cage_", a, "maximal"),
             "complete" if int(meta[1]) else "basic",
         )
 

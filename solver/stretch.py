@@ -41,13 +41,13 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from typing import Self
+from typing import ClassVar, Self
 
 import numba as nb
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .cages import Grasp, MinimalCage, cages_from_arrays, cages_to_arrays, form_cages, make_cages
+from .cages import CageTable, Kind, form_cages
 from .geometry import CagingObject
 from .predicates import EdgeGrid, _enters_at_vertex, closest_point_on_segment, first_entry, first_entry_kernel
 from .propagate import bottleneck
@@ -319,6 +319,10 @@ class VertexPairStretch:
     (p, q), p < q; v₀ (which would be written -1) is never in a cage.
     """
 
+    method = "stretch"
+    kind: ClassVar[Kind] = "minimal"
+    prefix: ClassVar[str] = "st_"
+
     def __init__(
         self,
         vertices: np.ndarray,
@@ -327,7 +331,7 @@ class VertexPairStretch:
         node_of: np.ndarray,
         node_d: np.ndarray,
         node_cage: np.ndarray,
-        cages: list[MinimalCage],
+        cages: CageTable,
         timings: dict[str, float] | None = None,
         unreached: int = 0,
     ) -> None:
@@ -458,20 +462,20 @@ class VertexPairStretch:
             "st_node_d": self.node_d,
             "st_node_cage": self.node_cage,
         }
-        out.update(cages_to_arrays("st_cage_", self.cages))
+        out.update(self.cages.to_arrays("st_cage_"))
         return out
 
     @classmethod
     def from_arrays(cls, a: dict[str, np.ndarray]) -> Self:
         return cls(
             a["st_vertices"], a["st_nxt"], float(a["st_tol"][0]), a["st_node_of"], a["st_node_d"],
-            a["st_node_cage"], cages_from_arrays("st_cage_", a, squeeze=False),
+            a["st_node_cage"], CageTable.from_arrays("st_cage_", a, "minimal"),
         )  # fmt: skip
 
 
 def _cages(
     V: np.ndarray, n: int, tol: float, node_of: np.ndarray, node_d: np.ndarray, dsu: np.ndarray
-) -> tuple[np.ndarray, list[MinimalCage]]:
+) -> tuple[np.ndarray, CageTable]:
     """Minimal cages (VI.6): the pairs whose separation exceeds their δ⁻ (by more than tol), grouped by the
     disjoint-set root of their node; the grasp is the member pair of greatest separation. Pieces are vertex
     index pairs p <= q (v₀, which would be -1, is never in a cage)."""
@@ -486,11 +490,9 @@ def _cages(
     keep = sep > delta + tol
     cand, p, q, sep, delta = cand[keep], p[keep], q[keep], sep[keep], delta[keep]
     nodes = node_of[cand]
-    cage_of, groups = form_cages(delta, dsu[nodes], sep, squeeze=False, tol=tol)
+    groups = form_cages(delta, dsu[nodes], sep, squeeze=False, tol=tol)
+    best, members = groups.best, groups.members
+    pieces = np.stack([p[members], q[members]], axis=1)
+    cages, cage_of = groups.table(V[p[best]], V[q[best]], sep[best], pieces, n, tol)
     node_cage[nodes] = cage_of
-    pieces = np.stack([p, q], axis=1)
-    grasps = [
-        Grasp((float(V[p[k], 0]), float(V[p[k], 1])), (float(V[q[k], 0]), float(V[q[k], 1])), float(sep[k]))
-        for _, _, k in groups
-    ]
-    return node_cage, make_cages(groups, pieces, grasps, squeeze=False)  # type: ignore[return-value]
+    return node_cage, cages

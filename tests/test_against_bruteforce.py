@@ -33,7 +33,7 @@ def _configs(name: str) -> np.ndarray:
     pad = 0.25 * (hi - lo)
     rng = np.random.default_rng(abs(hash(name)) % 2**32)
     C = [rng.uniform(lo - pad, hi + pad, (120, 2, 2))]
-    for cage in res.maximal_cages[:20] + res.minimal_cages[:20]:
+    for cage in [*res.maximal_cages[:20], *res.minimal_cages[:20]]:
         u, v = np.array(cage.grasp.u), np.array(cage.grasp.v)
         d = (u - v) / max(cage.grasp.separation, 1e-12)
         squeeze = isinstance(cage, solver.MaximalCage)

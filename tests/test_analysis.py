@@ -85,9 +85,10 @@ def test_counts_and_cage_records(u_shape: solver.Analysis) -> None:
     assert u_shape.counts == {"maximal_cages": len(u_shape.maximal_cages), "minimal_cages": 0}
     for c in u_shape.maximal_cages:
         d = c.to_dict()
-        assert set(d) == {"cage_id", "d_plus", "grasp", "pieces"}
+        assert set(d) == {"cage_id", "d_plus", "margin", "grasp", "pieces"}
         assert set(d["grasp"]) == {"u", "v", "separation"}
         assert d["d_plus"] > d["grasp"]["separation"]
+        assert d["margin"] == d["d_plus"] - d["grasp"]["separation"]
         assert math.dist(d["grasp"]["u"], d["grasp"]["v"]) == pytest.approx(d["grasp"]["separation"])
 
 

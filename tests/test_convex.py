@@ -53,7 +53,7 @@ def test_convex_polygon_has_no_cage() -> None:
     a = np.sort(rng.uniform(0, 2 * np.pi, 40))
     hull = np.c_[np.cos(a), np.sin(a)]
     res = solver.analyze([hull.tolist()], minimal=False)
-    assert res.maximal_cages == []
+    assert len(res.maximal_cages) == 0
     C = rng.uniform(-2, 2, (2000, 2, 2))
     q = res.query(C)
     free = ~q.in_collision

@@ -34,14 +34,21 @@ def _agree(polygons, seed: int, n: int = 400) -> None:
     np.testing.assert_array_equal(qa.in_collision, qb.in_collision)
     ok = ~qa.in_collision
     np.testing.assert_allclose(qb.d_plus[ok], qa.d_plus[ok], rtol=1e-9, atol=1e-12 * a.object.scale)
-    assert sorted(round(c.d_plus, 9) for c in a.maximal_cages) == sorted(round(c.d_plus, 9) for c in b.maximal_cages)
-    assert sorted(round(c.grasp.separation, 9) for c in a.maximal_cages) == sorted(
-        round(c.grasp.separation, 9) for c in b.maximal_cages
-    )
-    # one cage in one method is one cage in the other: the id maps are bijective on caged configurations
+    # the same cages in the same order: count, critical values, grasp separations and margins, row by row
+    ta, tb = a.maximal_cages, b.maximal_cages
+    assert len(ta) == len(tb)
+    atol = 1e-12 * a.object.scale
+    for column in ("critical", "separation", "margin"):
+        np.testing.assert_allclose(getattr(tb, column), getattr(ta, column), rtol=1e-9, atol=atol, err_msg=column)
+    # one cage in one method is one cage in the other: the id maps are bijective on caged configurations, and
+    # they map a cage to one of equal rank values (ids differ only among tied cages, whose grasp points are
+    # each method's choice among equally close pairs)
     caged = ok & qa.squeeze_caged
     pairs = set(zip(qa.maximal_cage_id[caged].tolist(), qb.maximal_cage_id[caged].tolist(), strict=True))
     assert len({p for p, _ in pairs}) == len(pairs) == len({q for _, q in pairs})
+    for i, j in pairs:
+        assert abs(ta.critical[i] - tb.critical[j]) <= 1e-9 * ta.critical[i] + atol
+        assert abs(ta.margin[i] - tb.margin[j]) <= 1e-9 * ta.critical[i] + atol
 
 
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])

@@ -63,7 +63,7 @@ def test_convex_polygon_has_no_cage(transitions: str) -> None:
     rng = np.random.default_rng(3)
     a = np.sort(rng.uniform(0, 2 * np.pi, 40))
     obj, grid, model = _build([np.c_[np.cos(a), np.sin(a)].tolist()], transitions)
-    assert model.cages == []
+    assert len(model.cages) == 0
     assert len(model.cell) == 0
     U, V = _free_configs(obj, grid, 3000, 0)
     d, cage = model.query(grid, U, V)

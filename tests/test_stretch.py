@@ -150,7 +150,7 @@ def test_grasp_of_every_cage_is_caged_at_its_value() -> None:
 @pytest.mark.parametrize("name", S.CONVEX)
 def test_convex_shapes_have_no_minimal_cage(name: str) -> None:
     model = build(S.SHAPES[name]())
-    assert model[2].cages == []
+    assert len(model[2].cages) == 0
     w, d, cid = queries(model, free_configs(model, 500, seed=1))
     assert np.array_equal(d, w) and np.all(cid == -1)
 
