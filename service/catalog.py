@@ -8,25 +8,70 @@ concurrently or not — has one record, so it is computed once.
 
 from __future__ import annotations
 
+import base64
+import binascii
 import hashlib
 import re
 import struct
 import time
-from typing import Any
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from typing import Any, Literal
 
 import numpy as np
 
 import solver
-from service.errors import ApiError, solver_error
+from service.errors import ApiError, solver_error, validation_error
 from service.jobs import JobQueue
 from service.schemas import ObjectIn
-from service.serialize import cages_json, dumps, parse_configurations, results_json
+from service.serialize import (
+    NDJSON,
+    cage_rows,
+    cages_arrow,
+    cages_ndjson,
+    dumps,
+    parse_configurations,
+    results_json,
+)
 from service.settings import Settings
 from service.store import Loaded, ObjectRecord, Store
 
-__all__ = ["object_id", "Catalog"]
+__all__ = ["object_id", "Catalog", "CageQuery", "encode_cursor", "decode_cursor", "DEFAULT_PAGE"]
 
 _OBJECT_ID = re.compile(r"[0-9a-f]{64}")
+DEFAULT_PAGE = 100
+_CURSOR = b"after:"
+CageKind = Literal["maximal", "minimal"]
+
+
+def encode_cursor(cage_id: int) -> str:
+    """The opaque cursor of the page that starts after cage ``cage_id`` (ids are ranks: the order is stable)."""
+    return base64.urlsafe_b64encode(_CURSOR + str(int(cage_id)).encode()).rstrip(b"=").decode()
+
+
+def decode_cursor(cursor: str) -> int:
+    """The cage id a cursor of :func:`encode_cursor` continues after; a 422 naming ``cursor`` otherwise."""
+    try:
+        raw = base64.urlsafe_b64decode(cursor + "=" * (-len(cursor) % 4))
+        if raw.startswith(_CURSOR) and raw[len(_CURSOR) :].isdigit():
+            return int(raw[len(_CURSOR) :])
+    except (binascii.Error, ValueError):
+        pass
+    raise validation_error(
+        [{"loc": ["query", "cursor"], "msg": "not a cursor of this list (use next_cursor)", "type": "value_error"}]
+    )
+
+
+@dataclass(frozen=True)
+class CageQuery:
+    """Which cages of a list to answer: a filter (``min_margin``), a start (``cursor`` or ``offset``), at most
+    ``limit`` of them (None: the default page, or everything for an export), and whether with pieces."""
+
+    limit: int | None = None
+    cursor: str | None = None
+    offset: int | None = None
+    min_margin: float | None = None
+    pieces: bool = True
 
 
 def object_id(canonical: list[list[list[float]]], finger_radius: float, format_version: int) -> str:
@@ -137,18 +182,53 @@ class Catalog:
         entry.checked_at = now
         return entry
 
-    def cages(self, oid: str, kind: str) -> bytes:
-        """``{"cages": [...]}`` for ``kind`` ``"maximal"`` or ``"minimal"``, serialised once per loaded object."""
-        loaded = self.ready(oid)
-        doc = loaded.rendered.get(kind)
-        if doc is None:
-            cages: list[Any]
-            if kind == "maximal":
-                cages = cages_json(loaded.analysis.maximal_cages, "d_plus")
-            else:
-                cages = cages_json(loaded.analysis.minimal_cages, "d_minus")
-            doc = loaded.rendered[kind] = dumps({"cages": cages})
-        return doc
+    def _cages(self, oid: str, kind: CageKind, q: CageQuery) -> tuple[Any, int]:
+        """The matching cages of a ready object (a table view, strongest first) and where the answer starts."""
+        if q.cursor is not None and q.offset is not None:
+            raise validation_error(
+                [{"loc": ["query", "cursor"], "msg": "give either cursor or offset, not both", "type": "value_error"}]
+            )
+        analysis = self.ready(oid).analysis
+        table = (analysis.maximal_cages if kind == "maximal" else analysis.minimal_cages).filter(q.min_margin)
+        if q.cursor is not None:
+            start = int(np.searchsorted(table.cage_id, decode_cursor(q.cursor), side="right"))
+        else:
+            start = min(int(q.offset or 0), len(table))
+        return table, start
+
+    def cage_page(self, oid: str, kind: CageKind, q: CageQuery, link: Callable[[str], str]) -> tuple[bytes, str | None]:
+        """A page of the cage list, ``{"cages": [...], "total", "has_more", "next_cursor", "next"}`` as JSON, and
+        the next page's URL (None on the last page); ``link(cursor)`` makes that URL.
+
+        ``total`` counts every cage matching ``min_margin``; pages of ``limit`` (default 100 or ``max_page`` if
+        smaller; at most the ``max_page`` setting: a 422 naming the limit above it) follow by ``next_cursor``.
+        """
+        limit = min(DEFAULT_PAGE, self.settings.max_page) if q.limit is None else q.limit
+        if limit > self.settings.max_page:
+            raise ApiError(
+                422,
+                "limit_exceeded",
+                f"limit is {limit}, more than the page limit of {self.settings.max_page}",
+                limit="page_size",
+                value=limit,
+                maximum=self.settings.max_page,
+            )
+        table, start = self._cages(oid, kind, q)
+        page = table[start : start + limit]
+        has_more = start + len(page) < len(table)
+        cursor = encode_cursor(int(page.cage_id[-1])) if has_more and len(page) else None
+        url = link(cursor) if cursor is not None else None
+        tail = dumps({"total": len(table), "has_more": has_more, "next_cursor": cursor, "next": url})
+        return b'{"cages":[' + cage_rows(page, pieces=q.pieces)[:-1] + b"]," + tail[1:], url
+
+    def cage_export(self, oid: str, kind: CageKind, q: CageQuery, media_type: str) -> Iterator[bytes]:
+        """Every matching cage (from the cursor or offset, at most ``limit`` when given) as NDJSON or an Arrow
+        IPC stream, chunk by chunk: the work is done as the answer is sent and memory stays bounded."""
+        table, start = self._cages(oid, kind, q)
+        table = table[start : None if q.limit is None else start + q.limit]
+        if media_type == NDJSON:
+            return cages_ndjson(table, pieces=q.pieces)
+        return cages_arrow(table, pieces=q.pieces, metadata={"object_id": oid})
 
     def query(self, oid: str, body: bytes, reject_collisions: bool = False) -> bytes:
         """``{"results": [...]}`` for a ``QueryIn`` body, in request order.

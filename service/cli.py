@@ -16,7 +16,7 @@ import shutil
 import signal
 import subprocess
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -112,6 +112,28 @@ def _write(doc: dict[str, Any], out: str | None) -> None:
         Path(out).write_bytes(data)
 
 
+def _write_chunks(chunks: Iterable[bytes], out: str | None) -> None:
+    """Write a streamed answer chunk by chunk to ``out`` (stdout for None or ``-``)."""
+    if out is None or out == "-":
+        for chunk in chunks:
+            sys.stdout.buffer.write(chunk)
+        sys.stdout.flush()
+        return
+    with open(out, "wb") as f:
+        for chunk in chunks:
+            f.write(chunk)
+
+
+def _positive(text: str) -> int:
+    try:
+        k = int(text)
+    except ValueError:
+        k = 0
+    if k < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return k
+
+
 def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("object", metavar="OBJECT.json", help='{"polygons": [[[x, y], ...], ...], "finger_radius": 0}')
     p.add_argument("--method", choices=("convex", "edges"), default="convex", help="maximal-cage method")
@@ -122,17 +144,70 @@ def _add_solve(p: argparse.ArgumentParser) -> None:
     _add_common(p)
     p.add_argument("--no-maximal", action="store_true", help="skip maximal (squeeze) cages")
     p.add_argument("--no-minimal", action="store_true", help="skip minimal (stretch) cages")
+    p.add_argument("--top", type=_positive, metavar="K", help="only the K strongest cages of each kind")
+    p.add_argument("--min-margin", type=float, metavar="X", help="only the cages whose margin is at least X")
+    p.add_argument("--no-pieces", action="store_true", help="leave out the cages' pieces")
+    p.add_argument(
+        "--format",
+        choices=("json", "ndjson", "arrow"),
+        default="json",
+        help="json: one document; ndjson: one cage per line; arrow: one Arrow IPC stream (docs/service.md)",
+    )
+
+
+def _solve_json(maximal: Any, minimal: Any, pieces: bool) -> Iterator[bytes]:
+    from service.serialize import cages_json_array
+
+    yield b'{"maximal_cages":'
+    yield from cages_json_array(maximal, pieces=pieces)
+    yield b',"minimal_cages":'
+    yield from cages_json_array(minimal, pieces=pieces)
+    yield b"}\n"
+
+
+def _solve_arrow(maximal: Any, minimal: Any, pieces: bool) -> Iterator[bytes]:
+    """Both cage lists in one Arrow stream: a ``kind`` column, and d_plus (d_minus) NaN on minimal (maximal) rows."""
+    import numpy as np
+
+    from service.columnar import write_stream
+    from service.serialize import ARROW_ROWS, cage_columns
+
+    dtype = np.result_type(maximal.pieces.dtype, minimal.pieces.dtype)
+
+    def batches() -> Iterator[dict[str, Any]]:
+        for table in (maximal, minimal):
+            for a in range(0, max(len(table), 1 if table is maximal else 0), ARROW_ROWS):
+                part = table[a : a + ARROW_ROWS]
+                cols = cage_columns(part, pieces=False)
+                nan = np.full(len(part), np.nan)
+                out = {"kind": np.full(len(part), table.kind), "cage_id": cols["cage_id"]}
+                out["d_plus"] = cols.get("d_plus", nan)
+                out["d_minus"] = cols.get("d_minus", nan)
+                out.update({k: cols[k] for k in ("margin", "grasp_u", "grasp_v", "separation")})
+                if pieces:
+                    from service.columnar import Ragged
+
+                    out["pieces"] = Ragged(part.piece_offsets, part.pieces.astype(dtype, copy=False))
+                yield out
+
+    meta = {"maximal_cages": str(len(maximal)), "minimal_cages": str(len(minimal))}
+    return write_stream(batches(), meta)
 
 
 def _run_solve(args: argparse.Namespace) -> int:
-    from service.serialize import cages_json
-
+    """The cages, strongest first (``--top``, ``--min-margin``), as JSON, NDJSON or an Arrow stream."""
     analysis = _analyze(args, maximal=not args.no_maximal, minimal=not args.no_minimal)
-    doc = {
-        "maximal_cages": cages_json(analysis.maximal_cages, "d_plus"),
-        "minimal_cages": cages_json(analysis.minimal_cages, "d_minus"),
-    }
-    _write(doc, args.output)
+    maximal, minimal = (t.filter(args.min_margin)[: args.top] for t in (analysis.maximal_cages, analysis.minimal_cages))
+    pieces = not args.no_pieces
+    if args.format == "json":
+        chunks = _solve_json(maximal, minimal, pieces)
+    elif args.format == "ndjson":
+        from service.serialize import cages_ndjson
+
+        chunks = (c for t in (maximal, minimal) for c in cages_ndjson(t, pieces=pieces))
+    else:
+        chunks = _solve_arrow(maximal, minimal, pieces)
+    _write_chunks(chunks, args.output)
     return 0
 
 

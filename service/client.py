@@ -5,11 +5,17 @@ every operation: an operation is a generator that yields requests and pauses and
 each client only drives it with its own I/O. Requests are retried with exponential backoff (and jitter) on
 connection errors, 429 and 503, honouring ``Retry-After``.
 
+Cage lists are paged by the server; ``iter_cages`` follows the pages (an iterator over every cage, strongest
+first), ``maximal_cages`` / ``minimal_cages`` collect them, and ``cage_arrays`` fetches the columnar export
+(an Arrow IPC stream) as numpy arrays.
+
 >>> with CagingClient("http://127.0.0.1:8000") as client:            # doctest: +SKIP
 ...     oid = client.upload([[[0, 0], [3, 0], [3, 1], [0, 1]]]).object_id
 ...     client.wait_ready(oid, timeout=60)
 ...     answers = client.query(oid, np.array([[[0.5, 1.5], [2.5, 1.5]]]))
 ...     answers.d_plus
+...     strong = [c.cage_id for c in client.iter_cages(oid, "maximal", min_margin=0.1)]
+...     columns = client.cage_arrays(oid, "maximal")     # {"cage_id", "d_plus", "grasp_u", ..., "pieces"}
 """
 
 from __future__ import annotations
@@ -19,8 +25,8 @@ import dataclasses
 import email.utils
 import random
 import time
-from collections.abc import Callable, Coroutine, Generator
-from typing import Any, ClassVar, Concatenate, ParamSpec, TypeVar
+from collections.abc import AsyncIterator, Callable, Coroutine, Generator, Iterator
+from typing import Any, ClassVar, Concatenate, Literal, ParamSpec, TypeVar
 
 import httpx
 import numpy as np
@@ -39,10 +45,16 @@ from service.schemas import (
     Readiness,
 )
 
-__all__ = ["CagingClient", "AsyncCagingClient", "CagingAPIError", "ObjectFailed", "QueryAnswers"]
+__all__ = ["CagingClient", "AsyncCagingClient", "CagingAPIError", "ObjectFailed", "QueryAnswers", "CagePage"]
 
 P = ParamSpec("P")
 T = TypeVar("T")
+Kind = Literal["maximal", "minimal"]
+CagePage = MaximalCages | MinimalCages
+_PAGES: dict[str, type[MaximalCages] | type[MinimalCages]] = {"maximal": MaximalCages, "minimal": MinimalCages}
+#: Cages per page when the SDK walks a whole list (lowered to the server's maximum if that is smaller).
+ITER_PAGE = 1000
+_ARROW_STREAM = "application/vnd.apache.arrow.stream"
 
 _RETRY_STATUS = {429, 503}
 _MAX_RETRY_AFTER = 60.0
@@ -171,6 +183,7 @@ class _Operations:
         self.backoff = backoff
         self.max_backoff = max_backoff
         self.poll_interval = poll_interval
+        self._page_size = ITER_PAGE
         self._http = self._http_class(
             base_url=base_url, headers=self._headers(api_key), timeout=timeout, transport=transport
         )
@@ -188,10 +201,20 @@ class _Operations:
             return hinted
         return min(self.max_backoff, self.backoff * 2**attempt) * random.uniform(0.5, 1.0)
 
-    def _call(self, method: str, path: str, body: bytes | None = None) -> _Op[httpx.Response]:
+    def _call(
+        self,
+        method: str,
+        path: str,
+        body: bytes | None = None,
+        *,
+        params: dict[str, Any] | None = None,
+        accept: str | None = None,
+    ) -> _Op[httpx.Response]:
         """One request with retries; raises ``CagingAPIError`` for an error status."""
-        headers = {"Content-Type": "application/json"} if body is not None else None
-        request = self._http.build_request(method, path, content=body, headers=headers)
+        headers = {"Content-Type": "application/json"} if body is not None else {}
+        if accept:
+            headers["Accept"] = accept
+        request = self._http.build_request(method, path, content=body, headers=headers or None, params=params)
         attempt = 0
         while True:
             outcome = yield request
@@ -233,15 +256,82 @@ class _Operations:
                 raise TimeoutError(f"object {object_id} still {status.status} after {timeout:g}s")
             yield _Pause(min(self.poll_interval, remaining))
 
-    def _op_maximal_cages(self, object_id: str) -> _Op[list[MaximalCage]]:
-        """The maximal (squeeze) cages of a ready object."""
-        response = yield from self._call("GET", f"/v1/objects/{object_id}/maximal-cages")
-        return MaximalCages.model_validate_json(response.content).cages
+    def _op_cage_page(
+        self,
+        object_id: str,
+        kind: Kind = "maximal",
+        *,
+        limit: int | None = None,
+        cursor: str | None = None,
+        offset: int | None = None,
+        min_margin: float | None = None,
+        pieces: bool = True,
+    ) -> _Op[CagePage]:
+        """One page of the maximal or minimal cages, strongest first (``total``, ``has_more``, ``next_cursor``)."""
+        params = _cage_params(limit=limit, cursor=cursor, offset=offset, min_margin=min_margin, pieces=pieces)
+        response = yield from self._call("GET", _cages_path(object_id, kind), params=params)
+        return _PAGES[kind].model_validate_json(response.content)
 
-    def _op_minimal_cages(self, object_id: str) -> _Op[list[MinimalCage]]:
-        """The minimal (stretch) cages of a ready object."""
-        response = yield from self._call("GET", f"/v1/objects/{object_id}/minimal-cages")
-        return MinimalCages.model_validate_json(response.content).cages
+    def _op_next_page(
+        self, object_id: str, kind: Kind, cursor: str | None, min_margin: float | None, pieces: bool
+    ) -> _Op[CagePage]:
+        """The page after ``cursor`` while walking a list; the page size drops to the server's maximum if
+        ``ITER_PAGE`` is over it."""
+        limit = self._page_size
+        try:
+            page = yield from self._op_cage_page(
+                object_id, kind, limit=limit, cursor=cursor, min_margin=min_margin, pieces=pieces
+            )
+            return page
+        except CagingAPIError as exc:
+            maximum = exc.details.get("maximum")
+            if exc.code != "limit_exceeded" or exc.details.get("limit") != "page_size" or not maximum:
+                raise
+            self._page_size = int(maximum)
+            return (yield from self._op_next_page(object_id, kind, cursor, min_margin, pieces))
+
+    def _op_maximal_cages(
+        self, object_id: str, *, min_margin: float | None = None, pieces: bool = True
+    ) -> _Op[list[MaximalCage]]:
+        """Every maximal (squeeze) cage of a ready object, strongest first (all pages, collected)."""
+        return (yield from self._op_all_cages(object_id, "maximal", min_margin, pieces))  # type: ignore[return-value]
+
+    def _op_minimal_cages(
+        self, object_id: str, *, min_margin: float | None = None, pieces: bool = True
+    ) -> _Op[list[MinimalCage]]:
+        """Every minimal (stretch) cage of a ready object, strongest first (all pages, collected)."""
+        return (yield from self._op_all_cages(object_id, "minimal", min_margin, pieces))  # type: ignore[return-value]
+
+    def _op_all_cages(
+        self, object_id: str, kind: Kind, min_margin: float | None, pieces: bool
+    ) -> _Op[list[MaximalCage] | list[MinimalCage]]:
+        out: list[Any] = []
+        cursor = None
+        while True:
+            page = yield from self._op_next_page(object_id, kind, cursor, min_margin, pieces)
+            out.extend(page.cages)
+            if not page.has_more:
+                return out
+            cursor = page.next_cursor
+
+    def _op_cage_arrays(
+        self, object_id: str, kind: Kind = "maximal", *, min_margin: float | None = None, pieces: bool = True
+    ) -> _Op[dict[str, np.ndarray]]:
+        """The cages as numpy columns from the Arrow export: ``cage_id`` (m,), ``d_plus`` or ``d_minus`` (m,),
+        ``margin`` (m,), ``grasp_u`` and ``grasp_v`` (m, 2), ``separation`` (m,) and, with pieces,
+        ``piece_offsets`` (m+1,) and ``pieces`` (P, 2): cage i's are ``pieces[piece_offsets[i]:piece_offsets[i+1]]``."""
+        from service.columnar import Ragged, read_stream
+
+        params = _cage_params(min_margin=min_margin, pieces=pieces)
+        response = yield from self._call("GET", _cages_path(object_id, kind), params=params, accept=_ARROW_STREAM)
+        columns, _ = read_stream(response.content)
+        out: dict[str, np.ndarray] = {}
+        for name, col in columns.items():
+            if isinstance(col, Ragged):
+                out["piece_offsets"], out[name] = col.offsets, col.values
+            else:
+                out[name] = col
+        return out
 
     def _op_query(self, object_id: str, configs: Any) -> _Op[QueryAnswers]:
         """Answer configurations (array-like of shape (N, 2, 2)); numpy arrays in request order."""
@@ -257,6 +347,20 @@ class _Operations:
         """``/readyz``: whether the service's store and queue answer."""
         response = yield from self._call("GET", "/readyz")
         return Readiness.model_validate_json(response.content)
+
+
+def _cages_path(object_id: str, kind: str) -> str:
+    if kind not in _PAGES:
+        raise ValueError(f"kind must be 'maximal' or 'minimal', got {kind!r}")
+    return f"/v1/objects/{object_id}/{kind}-cages"
+
+
+def _cage_params(**given: Any) -> dict[str, Any]:
+    """Query parameters of a cage list request: the ones given, booleans as ``true``/``false``."""
+    params = {k: v for k, v in given.items() if v is not None and not (k == "pieces" and v)}
+    if "pieces" in params:
+        params["pieces"] = "false"
+    return params
 
 
 def _named(method: Any, op: Callable[..., Any]) -> None:
@@ -310,9 +414,23 @@ class CagingClient(_Operations):
     wait_ready = _sync(_Operations._op_wait_ready)
     maximal_cages = _sync(_Operations._op_maximal_cages)
     minimal_cages = _sync(_Operations._op_minimal_cages)
+    cage_page = _sync(_Operations._op_cage_page)
+    cage_arrays = _sync(_Operations._op_cage_arrays)
     query = _sync(_Operations._op_query)
     delete = _sync(_Operations._op_delete)
     ready = _sync(_Operations._op_ready)
+
+    def iter_cages(
+        self, object_id: str, kind: Kind = "maximal", *, min_margin: float | None = None, pieces: bool = True
+    ) -> Iterator[MaximalCage | MinimalCage]:
+        """Every cage of the list, strongest first, fetched page by page as the iteration proceeds."""
+        cursor = None
+        while True:
+            page = self._drive(self._op_next_page(object_id, kind, cursor, min_margin, pieces))
+            yield from page.cages
+            if not page.has_more:
+                return
+            cursor = page.next_cursor
 
     def close(self) -> None:
         self._http.close()
@@ -351,9 +469,24 @@ class AsyncCagingClient(_Operations):
     wait_ready = _async(_Operations._op_wait_ready)
     maximal_cages = _async(_Operations._op_maximal_cages)
     minimal_cages = _async(_Operations._op_minimal_cages)
+    cage_page = _async(_Operations._op_cage_page)
+    cage_arrays = _async(_Operations._op_cage_arrays)
     query = _async(_Operations._op_query)
     delete = _async(_Operations._op_delete)
     ready = _async(_Operations._op_ready)
+
+    async def iter_cages(
+        self, object_id: str, kind: Kind = "maximal", *, min_margin: float | None = None, pieces: bool = True
+    ) -> AsyncIterator[MaximalCage | MinimalCage]:
+        """Every cage of the list, strongest first, fetched page by page as the iteration proceeds."""
+        cursor = None
+        while True:
+            page = await self._drive(self._op_next_page(object_id, kind, cursor, min_margin, pieces))
+            for cage in page.cages:
+                yield cage
+            if not page.has_more:
+                return
+            cursor = page.next_cursor
 
     async def aclose(self) -> None:
         await self._http.aclose()

@@ -81,25 +81,46 @@ class Grasp(_Model):
     separation: float
 
 
+_PIECES = "member pieces as element index pairs (absent with `pieces=false`)"
+_MARGIN = "the cage's strength, by which the list is ranked"
+
+
 class MaximalCage(_Model):
+    """A maximal (squeeze) cage: caged while the separation stays below ``d_plus``; ``cage_id`` is its rank."""
+
     cage_id: int
     d_plus: float
+    margin: float = Field(description=f"d_plus - grasp.separation: {_MARGIN}")
     grasp: Grasp
-    pieces: list[list[int]]
+    pieces: list[list[int]] | None = Field(None, description=_PIECES)
 
 
 class MinimalCage(_Model):
+    """A minimal (stretch) cage: caged while the separation stays above ``d_minus``; ``cage_id`` is its rank."""
+
     cage_id: int
     d_minus: float
+    margin: float = Field(description=f"grasp.separation - d_minus: {_MARGIN}")
     grasp: Grasp
-    pieces: list[list[int]]
+    pieces: list[list[int]] | None = Field(None, description=_PIECES)
 
 
-class MaximalCages(_Model):
+class _CagePage(_Model):
+    total: int = Field(description="the number of cages that match the filter (all pages)")
+    has_more: bool = Field(description="whether a next page follows")
+    next_cursor: str | None = Field(None, description="pass as `cursor` for the next page (null on the last)")
+    next: str | None = Field(None, description="the URL of the next page (null on the last), also in `Link`")
+
+
+class MaximalCages(_CagePage):
+    """A page of maximal cages, strongest first."""
+
     cages: list[MaximalCage]
 
 
-class MinimalCages(_Model):
+class MinimalCages(_CagePage):
+    """A page of minimal cages, strongest first."""
+
     cages: list[MinimalCage]
 
 

@@ -38,6 +38,7 @@ class Settings(BaseSettings):
     max_polygons: int = Field(default=1_000, ge=1)
     max_body_bytes: int = Field(default=16 * 1024 * 1024, ge=1024)
     max_batch: int = Field(default=100_000, ge=1)
+    max_page: int = Field(default=1_000, ge=1)  # cages per page of the cage lists (the default page is 100)
 
     max_attempts: int = Field(default=3, ge=1)
     retry_delay: float = Field(default=2.0, ge=0)

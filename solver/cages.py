@@ -7,9 +7,10 @@ that share a disjoint-set root form one cage (:func:`form_cages`).
 Every cage list is one :class:`CageTable`: numpy columns for the critical value (d⁺ or d⁻), the grasp (u, v,
 separation), the margin, and the member pieces as a ragged column (``piece_offsets`` into ``pieces``). A row is
 a cage; its row number is its id. Rows are ranked strongest first — by margin (d⁺ − separation for maximal
-cages, separation − d⁻ for minimal ones), then by the critical value, then by the grasp's midpoint — where
+cages, separation − d⁻ for minimal ones), then by the critical value, then by the grasp's coordinates — where
 values closer than the object's tolerance count as equal (:func:`tie_ranks`), so the order does not depend on
-rounding, on the scale of the object, or on which method computed the cages. ``table[i]`` gives one light row
+rounding, on the scale of the object, or on which method computed the cages (the grasp's fingers are ordered
+too: u before v). ``table[i]`` gives one light row
 (:class:`MaximalCage` / :class:`MinimalCage`); slicing and filtering give tables again, never per-cage objects.
 The table is dimension-agnostic: grasp points have D coordinates (D = 2 for planar objects).
 """
@@ -408,7 +409,7 @@ class CageGroups:
         n_elements: int,
         tol: float,
     ) -> tuple[CageTable, np.ndarray]:
-        """Rank the groups strongest first and lay them out as a :class:`CageTable`.
+        """Rank the groups strongest first and lay them out as a :class:`CageTable` (grasp fingers ordered).
 
         ``grasp_u``, ``grasp_v``, ``separation`` are the grasps of the groups' grasp pieces (in group order);
         ``pieces`` (len(members), 2) are the element pairs of ``members`` (the elements are < ``n_elements``).
@@ -422,7 +423,8 @@ class CageGroups:
             return CageTable.empty(kind, grasp_u.shape[1] if grasp_u.ndim == 2 else 2, dt), cage_of
         crit = self.critical
         margin = (crit - separation) if self.squeeze else (separation - crit)
-        order = _rank(crit, margin, grasp_u, grasp_v, self.best, self.squeeze, tol)
+        grasp_u, grasp_v, ranks_u, ranks_v = _canonical(np.asarray(grasp_u), np.asarray(grasp_v), tol)
+        order = _rank(crit, margin, ranks_u, ranks_v, self.best, self.squeeze, tol)
         offsets, elements = ragged_take(self.offsets, order)
         members = self.members[elements]
         cage_of[members] = np.repeat(np.arange(g, dtype=np.int64), np.diff(offsets))
@@ -439,22 +441,45 @@ class CageGroups:
         return table, cage_of
 
 
+def _canonical(
+    grasp_u: np.ndarray, grasp_v: np.ndarray, tol: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Grasps with their fingers ordered (u before v lexicographically, coordinates equal within ``tol`` tied),
+    and the tie ranks of u's and v's coordinates after that ordering (the fingers are interchangeable)."""
+    g, dim = grasp_u.shape
+    ranks = np.stack([tie_ranks(np.r_[grasp_u[:, k], grasp_v[:, k]], tol) for k in range(dim)], axis=1)
+    ru, rv = ranks[:g], ranks[g:]
+    sign = np.zeros(g, dtype=np.int64)
+    for k in range(dim):  # the first coordinate whose ranks differ decides
+        d = np.sign(ru[:, k] - rv[:, k])
+        sign = np.where(sign == 0, d, sign)
+    swap = (sign > 0)[:, None]
+    return (
+        np.where(swap, grasp_v, grasp_u),
+        np.where(swap, grasp_u, grasp_v),
+        np.where(swap, rv, ru),
+        np.where(swap, ru, rv),
+    )
+
+
 def _rank(
     crit: np.ndarray,
     margin: np.ndarray,
-    grasp_u: np.ndarray,
-    grasp_v: np.ndarray,
+    ranks_u: np.ndarray,
+    ranks_v: np.ndarray,
     best: np.ndarray,
     squeeze: bool,
     tol: float,
 ) -> np.ndarray:
     """The strongest-first order of cages: margin (descending), then d⁺ descending / d⁻ ascending, then the
-    grasp's midpoint coordinate by coordinate; values within ``tol`` tie (scale-invariant: tol is the object's
-    tolerance), and the method's grasp piece index settles exact ties deterministically."""
-    mid = 0.5 * (grasp_u + grasp_v)
+    grasp's first and second finger coordinate by coordinate (``ranks_u``, ``ranks_v``: tie ranks); values
+    within ``tol`` tie (scale-invariant: tol is the object's tolerance), and the method's grasp piece index
+    settles what is still tied."""
     keys = [best]
-    for k in reversed(range(mid.shape[1])):
-        keys.append(tie_ranks(mid[:, k], tol))
+    for k in reversed(range(ranks_v.shape[1])):
+        keys.append(ranks_v[:, k])
+    for k in reversed(range(ranks_u.shape[1])):
+        keys.append(ranks_u[:, k])
     keys.append(tie_ranks(-crit if squeeze else crit, tol))
     keys.append(tie_ranks(-margin, tol))
     return np.lexsort(keys)

@@ -18,7 +18,6 @@ from _service_server import BOTTLE, CUPS, U_SHAPE, Server, configurations, near_
 import solver
 from service.catalog import object_id
 from service.client import AsyncCagingClient, CagingClient
-from service.serialize import cages_json
 
 
 @pytest.fixture(scope="module")
@@ -63,7 +62,7 @@ def test_upload_poll_cages_and_queries_match_the_solver(client: CagingClient, se
 
     maximal = [c.model_dump() for c in client.maximal_cages(accepted.object_id)]
     minimal = [c.model_dump() for c in client.minimal_cages(accepted.object_id)]
-    as_tuples = cages_json(ref.maximal_cages, "d_plus"), cages_json(ref.minimal_cages, "d_minus")
+    as_tuples = [c.to_dict() for c in ref.maximal_cages], [c.to_dict() for c in ref.minimal_cages]
     for got, want in zip((maximal, minimal), as_tuples, strict=True):
         assert len(got) == len(want)
         for g, w in zip(got, want, strict=True):

@@ -14,7 +14,6 @@ import pytest
 from _service_server import BOTTLE, REPO, U_SHAPE, configurations
 
 import solver
-from service.serialize import cages_json
 
 
 def caging(*args: str, stderr: int = subprocess.PIPE) -> subprocess.CompletedProcess[str]:
@@ -35,10 +34,11 @@ def test_solve_prints_both_cage_lists(bottle: Path, tmp_path: Path) -> None:
     doc = json.loads(out.stdout)
     ref = solver.analyze(BOTTLE)
     assert doc == json.loads(json.dumps({
-        "maximal_cages": cages_json(ref.maximal_cages, "d_plus"),
-        "minimal_cages": cages_json(ref.minimal_cages, "d_minus"),
+        "maximal_cages": [c.to_dict() for c in ref.maximal_cages],
+        "minimal_cages": [c.to_dict() for c in ref.minimal_cages],
     }))  # fmt: skip
-    assert len(doc["maximal_cages"]) == 5 and set(doc["maximal_cages"][0]) == {"cage_id", "d_plus", "grasp", "pieces"}
+    keys = {"cage_id", "d_plus", "margin", "grasp", "pieces"}
+    assert len(doc["maximal_cages"]) == 5 and set(doc["maximal_cages"][0]) == keys
     assert set(doc["minimal_cages"][0]["grasp"]) == {"u", "v", "separation"}
 
     written = tmp_path / "out.json"

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
+from urllib.parse import urlencode
 
-from fastapi import APIRouter, Depends, Request, Response
+from fastapi import APIRouter, Depends, Query, Request, Response
 from fastapi.concurrency import run_in_threadpool
+from fastapi.responses import StreamingResponse
 
-from service.catalog import Catalog
+from service.catalog import DEFAULT_PAGE, CageQuery, Catalog
+from service.columnar import ARROW_STREAM
 from service.deps import CatalogDep, SettingsDep, require_api_key
 from service.errors import validation_error
 from service.schemas import (
@@ -20,6 +23,7 @@ from service.schemas import (
     QueryIn,
     QueryOut,
 )
+from service.serialize import NDJSON
 from service.store import ObjectRecord
 
 _AUTH: dict[int | str, dict[str, Any]] = {
@@ -156,20 +160,83 @@ def delete_object(object_id: str, catalog: CatalogDep) -> Response:
     return Response(status_code=204)
 
 
-def _cages_route(kind: Literal["maximal", "minimal"], model: type) -> None:
-    async def read_cages(object_id: str, catalog: CatalogDep) -> Response:
-        return Response(await run_in_threadpool(catalog.cages, object_id, kind), media_type=_JSON)
+_EXPORTS = (ARROW_STREAM, NDJSON)
+_CAGE_ITEM = {"maximal": "MaximalCage", "minimal": "MinimalCage"}
 
+
+def _export_type(accept: str | None) -> str | None:
+    """The export media type an ``Accept`` header asks for (Arrow first, then NDJSON), or None for a page."""
+    if not accept:
+        return None
+    asked = {part.split(";")[0].strip().lower() for part in accept.split(",")}
+    return next((t for t in _EXPORTS if t in asked), None)
+
+
+LimitQuery = Annotated[
+    int | None,
+    Query(ge=1, description=f"cages per page (default {DEFAULT_PAGE}, at most CAGING_MAX_PAGE); an export: at most"),
+]
+CursorQuery = Annotated[str | None, Query(description="continue after the page that gave this `next_cursor`")]
+OffsetQuery = Annotated[int | None, Query(ge=0, description="start at this position of the list (not with cursor)")]
+MinMarginQuery = Annotated[
+    float | None, Query(allow_inf_nan=False, description="only cages whose margin is at least this (object units)")
+]
+PiecesQuery = Annotated[bool, Query(description="include each cage's pieces")]
+
+
+def _cages_route(kind: Literal["maximal", "minimal"], model: type) -> None:
+    async def read_cages(
+        object_id: str,
+        request: Request,
+        catalog: CatalogDep,
+        limit: LimitQuery = None,
+        cursor: CursorQuery = None,
+        offset: OffsetQuery = None,
+        min_margin: MinMarginQuery = None,
+        pieces: PiecesQuery = True,
+    ) -> Response:
+        q = CageQuery(limit=limit, cursor=cursor, offset=offset, min_margin=min_margin, pieces=pieces)
+        export = _export_type(request.headers.get("accept"))
+        if export is not None:
+            # validate and select before the first byte is sent (errors are then still a 4xx)
+            chunks = await run_in_threadpool(catalog.cage_export, object_id, kind, q, export)
+            return StreamingResponse(chunks, media_type=export)
+
+        def link(next_cursor: str) -> str:
+            params = {"limit": limit, "cursor": next_cursor, "min_margin": min_margin}
+            query = {k: v for k, v in params.items() if v is not None}
+            if not pieces:
+                query["pieces"] = "false"
+            return f"{request.url.path}?{urlencode(query)}"
+
+        body, url = await run_in_threadpool(catalog.cage_page, object_id, kind, q, link)
+        headers = {"Link": f'<{url}>; rel="next"'} if url else None
+        return Response(body, media_type=_JSON, headers=headers)
+
+    critical = "d_plus" if kind == "maximal" else "d_minus"
     read_cages.__doc__ = (
-        f"The {kind} cages of a ready object: cage id, {'d_plus' if kind == 'maximal' else 'd_minus'}, "
-        "the grasp (u, v, separation) that realises it, and its pieces."
+        f"The {kind} cages of a ready object, strongest first (by margin): cage id (its rank), {critical}, "
+        "margin, the grasp (u, v, separation) and its pieces. A page (JSON) carries `total`, `has_more`, "
+        "`next_cursor` and `next` (also a `Link` header); `Accept: application/x-ndjson` or "
+        f"`{ARROW_STREAM}` streams every matching cage instead (docs/service.md gives the Arrow schema)."
     )
+    item = {"$ref": f"#/components/schemas/{_CAGE_ITEM[kind]}"}
     router.add_api_route(
         f"/{{object_id}}/{kind}-cages",
         read_cages,
         methods=["GET"],
         response_model=model,
-        responses={**_NOT_FOUND, **_NOT_READY},
+        responses={
+            200: {
+                "description": "A page of cages (JSON), or every matching cage (NDJSON or an Arrow IPC stream)",
+                "content": {
+                    NDJSON: {"schema": item},
+                    ARROW_STREAM: {"schema": {"type": "string", "format": "binary"}},
+                },
+            },
+            **_NOT_FOUND,
+            **_NOT_READY,
+        },
         name=f"{kind}_cages",
     )
 
