@@ -2,10 +2,13 @@
 
 Each measurement runs in a fresh subprocess (after a warm-up run that compiles the numba kernels), so the
 peak RSS is that of one analysis. Objects are seeded random star-shaped polygons with strong concavity
-(``tests/shapes.random_polygon(n, seed, concavity=0.8)``). Prints markdown tables.
+(``tests/shapes.random_polygon(n, seed, concavity=0.8)``), or with ``--family spiky`` the cage-rich stars
+(``tests/shapes.spiky_star(n)``: n² / 8 maximal cages). Prints markdown tables. Per-stage times and the cage
+table's serialization: ``bench/bench_cages.py``.
 
     python bench/bench_solver.py                 # n = 250 .. 5000, every method
     python bench/bench_solver.py --sizes 1000    # a quick look
+    python bench/bench_solver.py --family spiky --sizes 500 1000 2000
 """
 
 from __future__ import annotations
@@ -25,10 +28,10 @@ import json, resource, sys, time
 sys.path.insert(0, {tests!r})
 import numpy as np
 import solver
-from shapes import random_polygon
+from shapes import random_polygon, spiky_star
 n, method, maximal, minimal = {n}, {method!r}, {maximal}, {minimal}
 solver.analyze([random_polygon(40, 99, concavity=0.8)], method=method, maximal=maximal, minimal=minimal)
-P = [random_polygon(n, 1, concavity=0.8)]
+P = [spiky_star(n)] if {family!r} == "spiky" else [random_polygon(n, 1, concavity=0.8)]
 base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 t = time.perf_counter()
 res = solver.analyze(P, method=method, maximal=maximal, minimal=minimal)
@@ -49,10 +52,11 @@ print(json.dumps(out))
 """
 
 
-def run(n: int, method: str, maximal: bool, minimal: bool, queries: bool = False) -> dict:
+def run(n: int, method: str, maximal: bool, minimal: bool, queries: bool = False, family: str = "random") -> dict:
     code = _CHILD.format(
-        tests=str(ROOT / "tests"), n=n, method=method, maximal=maximal, minimal=minimal, queries=queries
-    )
+        tests=str(ROOT / "tests"), n=n, method=method, maximal=maximal, minimal=minimal, queries=queries,
+        family=family,
+    )  # fmt: skip
     return run_child(code, timeout=1800)
 
 
@@ -60,8 +64,10 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[250, 500, 1000, 2000, 5000])
     ap.add_argument("--skip", nargs="*", default=[], help="skip some of: convex edges stretch both")
+    ap.add_argument("--family", choices=("random", "spiky"), default="random", help="random polygons or spiky stars")
     args = ap.parse_args()
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}")
+    print(f"objects: {'spiky_star(n)' if args.family == 'spiky' else 'random_polygon(n, 1, concavity=0.8)'}")
     runs = {
         "convex": ("convex", True, False),
         "edges": ("edges", True, False),
@@ -75,7 +81,7 @@ def main() -> None:
             continue
         prev = prev_n = None
         for n in args.sizes:
-            r = run(n, method, mx, mn)
+            r = run(n, method, mx, mn, family=args.family)
             if "error" in r:
                 print(f"| {n} | {label} | error: {r['error']} | | | | |")
                 continue
@@ -91,7 +97,7 @@ def main() -> None:
     for label, (method, mx, mn) in runs.items():
         if label in args.skip:
             continue
-        r = run(1000, method, mx, mn, queries=True)
+        r = run(1000, method, mx, mn, queries=True, family=args.family)
         if "error" in r:
             print(f"| 1000 | {label} | error: {r['error']} | | |")
             continue
