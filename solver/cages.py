@@ -21,6 +21,7 @@ from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any, Literal
 
+import numba as nb
 import numpy as np
 
 __all__ = [
@@ -34,6 +35,8 @@ __all__ = [
     "tie_ranks",
     "index_dtype",
     "ragged_take",
+    "canonical_grasps",
+    "offer_grasp",
 ]
 
 Kind = Literal["maximal", "minimal"]
@@ -400,6 +403,16 @@ class CageGroups:
     def __len__(self) -> int:
         return int(self.critical.shape[0])
 
+    def near_best(self, extreme: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
+        """The members whose extreme separation is within ``tol`` of their cage's best (``extreme`` per piece):
+        (group of each, piece index of each). Together they hold every grasp of least (greatest) separation."""
+        sizes = np.diff(self.offsets)
+        group = np.repeat(np.arange(len(self), dtype=np.int64), sizes)
+        ext = extreme[self.members]
+        best = np.repeat(extreme[self.best], sizes)
+        near = (ext <= best + tol) if self.squeeze else (ext >= best - tol)
+        return group[near], self.members[near]
+
     def table(
         self,
         grasp_u: np.ndarray,
@@ -460,6 +473,45 @@ def _canonical(
         np.where(swap, rv, ru),
         np.where(swap, ru, rv),
     )
+
+
+@nb.njit(cache=True)
+def _before(a0, a1, a2, a3, b0, b1, b2, b3, tol):  # pragma: no cover - numba
+    """(a0, a1, a2, a3) < (b0, b1, b2, b3) lexicographically, coordinates within tol equal."""
+    for x, y in ((a0, b0), (a1, b1), (a2, b2), (a3, b3)):
+        if abs(x - y) > tol:
+            return x < y
+    return False
+
+
+@nb.njit(cache=True)
+def offer_grasp(out, k, ux, uy, vx, vy, tol):  # pragma: no cover - numba
+    """Offer the planar grasp candidate (u, v) for row k of ``out`` (k, 5): its fingers ordered (u before v),
+    it replaces the row's grasp if it is lexicographically less (coordinates within tol equal); ``out[k, 4]``
+    is 0 until a candidate has been kept. The kernels' half of :func:`canonical_grasps`, per piece."""
+    if _before(vx, vy, 0.0, 0.0, ux, uy, 0.0, 0.0, tol):
+        ux, uy, vx, vy = vx, vy, ux, uy
+    if out[k, 4] == 0.0 or _before(ux, uy, vx, vy, out[k, 0], out[k, 1], out[k, 2], out[k, 3], tol):
+        out[k, 0], out[k, 1], out[k, 2], out[k, 3], out[k, 4] = ux, uy, vx, vy, 1.0
+
+
+def canonical_grasps(
+    group: np.ndarray, grasp_u: np.ndarray, grasp_v: np.ndarray, n_groups: int, tol: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per group, the least of its candidate grasps: fingers ordered, then (u, v) lexicographically least, with
+    coordinates within ``tol`` equal. ``group`` (k,) says whose candidate each (u, v) row is; every group needs
+    one. Where a cage's least separation is reached along a family of configurations (parallel edges), every
+    method reports the same end of it, so grasps — and the order of tied cages — do not depend on the method."""
+    if len(group) == n_groups and np.array_equal(group, np.arange(n_groups)):
+        return grasp_u, grasp_v  # one candidate per cage (the usual case): nothing to choose
+    u, v, ru, rv = _canonical(np.asarray(grasp_u, dtype=np.float64), np.asarray(grasp_v, dtype=np.float64), tol)
+    keys = [rv[:, k] for k in reversed(range(rv.shape[1]))] + [ru[:, k] for k in reversed(range(ru.shape[1]))]
+    order = np.lexsort([*keys, group])
+    g = group[order]
+    first = order[np.r_[True, g[1:] != g[:-1]]] if len(g) else order
+    if len(first) != n_groups:
+        raise AssertionError(f"{n_groups - len(first)} cages have no candidate grasp")
+    return u[first], v[first]
 
 
 def _rank(

@@ -18,7 +18,7 @@ from typing import ClassVar
 import numba as nb
 import numpy as np
 
-from .cages import CageTable, Kind, form_cages
+from .cages import CageGroups, CageTable, Kind, canonical_grasps, form_cages, offer_grasp
 from .geometry import CagingObject
 from .predicates import EdgeGrid, point_segment_distance, segment_segment_distance
 from .propagate import bottleneck
@@ -84,7 +84,8 @@ class ConvexSqueeze:
         timings["convex_piece_minima"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         groups = form_cages(delta, root, extreme, squeeze=True, tol=obj.tol)
-        u, v, sep = _grasp_arrays(part, _untri(groups.best, r))
+        u, v = _least_grasps(part, groups, extreme, obj.tol)
+        sep = extreme[groups.best]
         cages, cage_of = groups.table(u, v, sep, _untri(groups.members, r), r, obj.tol)
         locator = _build_locator(part)
         timings["convex_cages"] = time.perf_counter() - t0
@@ -292,42 +293,48 @@ def _project_on_element(px, py, g):
     return ox + t * dx, oy + t * dy
 
 
+@nb.njit(cache=True)
+def _offer_endpoint_pairs(e, f, thr, tol, out, k):
+    """Offer the closest-pair candidates of elements e and f within ``thr`` for row k (see ``offer_grasp``):
+    each endpoint of one projected onto the other (where the least separation is reached along parallel
+    segments, the ends of that family are among them), as (point on e, point on f)."""
+    for side in range(2):
+        g, o = (e, f) if side == 0 else (f, e)
+        for end in range(2):
+            if end == 1 and g[4] == RAY:
+                continue
+            px, py = g[2 * end], g[2 * end + 1]
+            qx, qy = _project_on_element(px, py, o)
+            if math.hypot(px - qx, py - qy) <= thr:
+                if side == 0:
+                    offer_grasp(out, k, px, py, qx, qy, tol)
+                else:
+                    offer_grasp(out, k, qx, qy, px, py, tol)
+
+
 @nb.njit(cache=True, parallel=True)
-def _grasps(elements, cell_start, I, J, out):
-    """Closest points (ux, uy, vx, vy, separation) of cells I[k] and J[k]: the piece's least separation."""
+def _least_pairs(elements, cell_start, I, J, thr, tol, out):
+    """Per piece (cells I[k], J[k]): the least closest-pair candidate within thr[k] (rows of ``out``, zeroed)."""
     for k in nb.prange(I.shape[0]):
-        best, bp, bq = math.inf, -1, -1
         for p in range(cell_start[I[k]], cell_start[I[k] + 1]):
             for q in range(cell_start[J[k]], cell_start[J[k] + 1]):
-                d = _element_distance(elements[p], elements[q])
-                if d < best:
-                    best, bp, bq = d, p, q
-        e, f = elements[bp], elements[bq]
-        # disjoint convex elements: a closest pair has an endpoint of one of them
-        best_d = math.inf
-        for side in range(2):
-            g, o = (e, f) if side == 0 else (f, e)
-            for end in range(2):
-                if end == 1 and g[4] == RAY:
-                    continue
-                px, py = g[2 * end], g[2 * end + 1]
-                qx, qy = _project_on_element(px, py, o)
-                d = math.hypot(px - qx, py - qy)
-                if d < best_d:
-                    best_d = d
-                    if side == 0:
-                        out[k, 0], out[k, 1], out[k, 2], out[k, 3] = px, py, qx, qy
-                    else:
-                        out[k, 0], out[k, 1], out[k, 2], out[k, 3] = qx, qy, px, py
-        out[k, 4] = best
+                if _element_distance(elements[p], elements[q]) <= thr[k]:
+                    _offer_endpoint_pairs(elements[p], elements[q], thr[k], tol, out, k)
 
 
-def _grasp_arrays(part: ConvexPartition, pieces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The least-separation configuration (u, v, separation) of each piece (cell i, cell j)."""
-    out = np.empty((len(pieces), 5))
+def _least_grasps(
+    part: ConvexPartition, groups: CageGroups, extreme: np.ndarray, tol: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The canonical grasp of each cage: among the configurations of least separation of its member pieces
+    (cell pairs within tol of the cage's least separation), the lexicographically least one."""
+    group, pieces = groups.near_best(extreme, tol)
+    cells = _untri(pieces, part.n_cells)
+    out = np.zeros((len(pieces), 5))
     if len(pieces):
-        _grasps(part.elements, part.cell_start, pieces[:, 0].copy(), pieces[:, 1].copy(), out)
-    return out[:, 0:2], out[:, 2:4], out[:, 4]
+        thr = extreme[groups.best][group] + tol
+        _least_pairs(part.elements, part.cell_start, cells[:, 0].copy(), cells[:, 1].copy(), thr, tol, out)
+    found = out[:, 4] > 0
+    return canonical_grasps(group[found], out[found, :2], out[found, 2:4], len(groups), tol)
 
 
 # --- point location of cells: a bucket grid over the free triangles -----------------------------------------

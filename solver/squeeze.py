@@ -39,7 +39,7 @@ from typing import ClassVar, Literal, Self
 import numba as nb
 import numpy as np
 
-from .cages import CageTable, Kind, form_cages
+from .cages import CageTable, Kind, canonical_grasps, form_cages, offer_grasp
 from .errors import LimitExceededError
 from .geometry import CagingObject
 from .predicates import (
@@ -500,28 +500,26 @@ def _edge_distances(V, nxt, edges, tol, out):
 
 
 @_pjit
-def _closest_pairs(V, nxt, edges, tol, out):
-    """Per edge pair (i, j): squeezed points x on e_i, y on e_j of least separation, and that separation
-    (non-crossing segments: the minimum is at an endpoint of one of them)."""
+def _least_pairs(V, nxt, edges, thr, tol, out):
+    """Per edge pair (i, j): the least (see ``offer_grasp``) closest-pair candidate of its squeezed parts within
+    thr[r] — each endpoint of one part projected onto the other (non-crossing segments: the least separation
+    is at one of them, and where it is reached along parallel parts, the ends of that family are among them)
+    — as x on e_i, y on e_j in row r of ``out`` (zeroed)."""
     for r in nb.prange(edges.shape[0]):
         i, j = edges[r, 0], edges[r, 1]
         _, a0, a1, a2, a3 = _behind(V, nxt, i, j, tol)
         _, b0, b1, b2, b3 = _behind(V, nxt, j, i, tol)
         a = (a0, a1, a2, a3)
         b = (b0, b1, b2, b3)
-        best = math.inf
         for s in range(4):
             src, dst = (a, b) if s < 2 else (b, a)
             px, py = (src[0], src[1]) if s % 2 == 0 else (src[2], src[3])
             qx, qy, _ = closest_point_on_segment(px, py, dst[0], dst[1], dst[2], dst[3])
-            d = math.hypot(px - qx, py - qy)
-            if d < best:
-                best = d
+            if math.hypot(px - qx, py - qy) <= thr[r]:
                 if s < 2:
-                    out[r, 0], out[r, 1], out[r, 2], out[r, 3] = px, py, qx, qy
+                    offer_grasp(out, r, px, py, qx, qy, tol)
                 else:
-                    out[r, 0], out[r, 1], out[r, 2], out[r, 3] = qx, qy, px, py
-                out[r, 4] = d
+                    offer_grasp(out, r, qx, qy, px, py, tol)
 
 
 # -------------------------------------------------------------------------------------------- model
@@ -640,11 +638,13 @@ class EdgePairSqueeze:
         extreme = np.empty(len(cell), dtype=np.float64)
         _edge_distances(V, nxt, edges, grid.tol, extreme)
         groups = form_cages(delta[cell], root[cell], extreme, squeeze=True, tol=grid.tol)
-        pairs = np.empty((len(groups), 5), dtype=np.float64)
-        _closest_pairs(V, nxt, edges[groups.best], grid.tol, pairs)
-        cages, cage_of = groups.table(
-            pairs[:, 0:2], pairs[:, 2:4], pairs[:, 4], edges[groups.members], n, grid.tol
-        )
+        # the canonical grasp: the least of the closest pairs of the members within tol of the cage's least
+        group, near = groups.near_best(extreme, grid.tol)
+        least = np.zeros((len(near), 5), dtype=np.float64)
+        _least_pairs(V, nxt, edges[near], extreme[groups.best][group] + grid.tol, grid.tol, least)
+        found = least[:, 4] > 0
+        u, v = canonical_grasps(group[found], least[found, :2], least[found, 2:4], len(groups), grid.tol)
+        cages, cage_of = groups.table(u, v, extreme[groups.best], edges[groups.members], n, grid.tol)
         stage(1.0, "squeeze: done", "squeeze_cages")
         stats = {
             "pieces": n_pieces,

@@ -128,13 +128,13 @@ def test_ranking_is_scale_and_translation_invariant(scale: float) -> None:
 
 
 def _agree_tables(polygons: list) -> None:
-    """The two squeeze methods' tables agree row by row in all but their pieces (and grasp points where the
-    least separation is reached by a family of configurations: parallel edges)."""
+    """The two squeeze methods' tables agree row by row in all but their pieces (grasps are canonical: where
+    the least separation is reached by a family of configurations, both report the same end of it)."""
     a = solver.analyze(polygons, minimal=False).maximal_cages
     b = solver.analyze(polygons, method="edges", minimal=False).maximal_cages
     assert len(a) == len(b)
     scale = float(np.ptp(np.concatenate([np.asarray(p, dtype=float) for p in polygons]), axis=0).max())
-    for name in ("critical", "separation", "margin"):
+    for name in ("critical", "separation", "margin", "grasp_u", "grasp_v"):
         np.testing.assert_allclose(getattr(b, name), getattr(a, name), rtol=1e-9, atol=1e-12 * scale, err_msg=name)
 
 
@@ -151,7 +151,7 @@ def test_methods_agree_on_random_objects(seed: int) -> None:
 
 @pytest.mark.parametrize("n", [40, 160])
 def test_methods_agree_on_the_cage_rich_family(n: int) -> None:
-    """On the spiky stars the grasps are unique (valley tips): the tables are equal but for the pieces."""
+    """The cage-rich stars: every tie of margin is broken the same way (by the grasps)."""
     a = solver.analyze([spiky_star(n)], minimal=False).maximal_cages
     b = solver.analyze([spiky_star(n)], method="edges", minimal=False).maximal_cages
     assert len(a) == len(b) == (n // 2) * (n // 2 - 3) // 2

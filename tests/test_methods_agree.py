@@ -34,21 +34,15 @@ def _agree(polygons, seed: int, n: int = 400) -> None:
     np.testing.assert_array_equal(qa.in_collision, qb.in_collision)
     ok = ~qa.in_collision
     np.testing.assert_allclose(qb.d_plus[ok], qa.d_plus[ok], rtol=1e-9, atol=1e-12 * a.object.scale)
-    # the same cages in the same order: count, critical values, grasp separations and margins, row by row
+    # the same cages in the same order: count, critical values, grasps, separations and margins, row by row
     ta, tb = a.maximal_cages, b.maximal_cages
     assert len(ta) == len(tb)
     atol = 1e-12 * a.object.scale
-    for column in ("critical", "separation", "margin"):
+    for column in ("critical", "separation", "margin", "grasp_u", "grasp_v"):
         np.testing.assert_allclose(getattr(tb, column), getattr(ta, column), rtol=1e-9, atol=atol, err_msg=column)
-    # one cage in one method is one cage in the other: the id maps are bijective on caged configurations, and
-    # they map a cage to one of equal rank values (ids differ only among tied cages, whose grasp points are
-    # each method's choice among equally close pairs)
+    # so one cage is the same cage, of the same id, in both: caged configurations get the same ids
     caged = ok & qa.squeeze_caged
-    pairs = set(zip(qa.maximal_cage_id[caged].tolist(), qb.maximal_cage_id[caged].tolist(), strict=True))
-    assert len({p for p, _ in pairs}) == len(pairs) == len({q for _, q in pairs})
-    for i, j in pairs:
-        assert abs(ta.critical[i] - tb.critical[j]) <= 1e-9 * ta.critical[i] + atol
-        assert abs(ta.margin[i] - tb.margin[j]) <= 1e-9 * ta.critical[i] + atol
+    np.testing.assert_array_equal(qa.maximal_cage_id[caged], qb.maximal_cage_id[caged])
 
 
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
