@@ -1,5 +1,9 @@
 """Geometric predicates and primitives, the only place in the solver that decides with a tolerance.
 
+Exact orientation: :func:`orient2d` and :func:`orient3d` return a value whose *sign* is exact for any finite
+double inputs (barring overflow/underflow, see :mod:`solver.expansion`): a floating-point filter with
+Shewchuk's error bound decides almost every call, and an exact expansion sum decides the rest.
+
 Tolerance: ``tol = EPS_REL * scale`` (``scale`` = the object's bounding-box diagonal). Two points closer than
 ``tol`` are the same point, a vertex within ``tol`` of a ray lies on it, an edge whose extent across a ray is at
 most ``tol`` runs along it. Directions are compared through cross products of unit vectors against ``EPS_REL``.
@@ -19,8 +23,12 @@ import numba as nb
 import numpy as np
 import shapely
 
+from .expansion import EPSILON, exact_sum_sign, two_product
+
 __all__ = [
     "EPS_REL",
+    "orient2d",
+    "orient3d",
     "EdgeGrid",
     "build_edge_grid",
     "first_entry",
@@ -33,6 +41,98 @@ __all__ = [
 EPS_REL = 1e-12
 
 _jit = nb.njit(cache=True, nogil=True, fastmath=False)
+
+# ------------------------------------------------------------------------------------ exact orientation
+_CCW_ERR_A = (3.0 + 16.0 * EPSILON) * EPSILON
+_O3D_ERR_A = (7.0 + 56.0 * EPSILON) * EPSILON
+
+
+@_jit
+def _orient2d_exact(ax, ay, bx, by, cx, cy) -> float:
+    """Exact sign of ax·by − ax·cy − ay·bx + ay·cx + bx·cy − by·cx (the expanded orient2d determinant)."""
+    t = np.empty(12)
+    t[0], t[1] = two_product(ax, by)
+    t[2], t[3] = two_product(-ax, cy)
+    t[4], t[5] = two_product(-ay, bx)
+    t[6], t[7] = two_product(ay, cx)
+    t[8], t[9] = two_product(bx, cy)
+    t[10], t[11] = two_product(-by, cx)
+    return exact_sum_sign(t)
+
+
+@_jit
+def orient2d(ax: float, ay: float, bx: float, by: float, cx: float, cy: float) -> float:
+    """Orientation of the triangle abc with an exact sign: > 0 when c lies left of the line a→b (abc
+    counter-clockwise), < 0 when right, 0 exactly when the three points are collinear.
+
+    The magnitude approximates twice the signed area when the floating-point filter decides (Shewchuk's
+    orient2d, error bound A); otherwise the exact stage returns -1.0, 0.0 or 1.0.
+    """
+    detleft = (ax - cx) * (by - cy)
+    detright = (ay - cy) * (bx - cx)
+    det = detleft - detright
+    if detleft > 0.0:
+        if detright <= 0.0:
+            return det
+        detsum = detleft + detright
+    elif detleft < 0.0:
+        if detright >= 0.0:
+            return det
+        detsum = -detleft - detright
+    else:
+        return det
+    errbound = _CCW_ERR_A * detsum
+    if det >= errbound or -det >= errbound:
+        return det
+    return _orient2d_exact(ax, ay, bx, by, cx, cy)
+
+
+@_jit
+def _triple_terms(t, k, s, px, py, pz, qx, qy, qz, rx, ry, rz):
+    """Write the 24 exact components of s · det[p; q; r] into t[k:k+24]."""
+    for sign, a, b, c in (
+        (s, px, qy, rz), (-s, px, qz, ry), (-s, py, qx, rz), (s, py, qz, rx), (s, pz, qx, ry), (-s, pz, qy, rx),
+    ):  # fmt: skip
+        x, y = two_product(sign * a, b)
+        t[k], t[k + 1] = two_product(x, c)
+        t[k + 2], t[k + 3] = two_product(y, c)
+        k += 4
+    return k
+
+
+@_jit
+def _orient3d_exact(ax, ay, az, bx, by, bz, cx, cy, cz, dx, dy, dz) -> float:
+    """Exact sign of det[a − d; b − d; c − d] = det[a; b; c] − det[d; b; c] − det[a; d; c] − det[a; b; d]."""
+    t = np.empty(96)
+    k = _triple_terms(t, 0, 1.0, ax, ay, az, bx, by, bz, cx, cy, cz)
+    k = _triple_terms(t, k, -1.0, dx, dy, dz, bx, by, bz, cx, cy, cz)
+    k = _triple_terms(t, k, -1.0, ax, ay, az, dx, dy, dz, cx, cy, cz)
+    _triple_terms(t, k, -1.0, ax, ay, az, bx, by, bz, dx, dy, dz)
+    return exact_sum_sign(t)
+
+
+@_jit
+def orient3d(ax, ay, az, bx, by, bz, cx, cy, cz, dx, dy, dz) -> float:
+    """Orientation of the tetrahedron abcd with an exact sign (Shewchuk's convention): > 0 when d lies below
+    the plane of a, b, c, where "above" is the side from which a, b, c appear counter-clockwise; < 0 above;
+    0 exactly when the four points are coplanar. The value is det[a − d; b − d; c − d] when the filter
+    decides, else -1.0, 0.0 or 1.0."""
+    adx, ady, adz = ax - dx, ay - dy, az - dz
+    bdx, bdy, bdz = bx - dx, by - dy, bz - dz
+    cdx, cdy, cdz = cx - dx, cy - dy, cz - dz
+    bdxcdy, cdxbdy = bdx * cdy, cdx * bdy
+    cdxady, adxcdy = cdx * ady, adx * cdy
+    adxbdy, bdxady = adx * bdy, bdx * ady
+    det = adz * (bdxcdy - cdxbdy) + bdz * (cdxady - adxcdy) + cdz * (adxbdy - bdxady)
+    permanent = (
+        (abs(bdxcdy) + abs(cdxbdy)) * abs(adz)
+        + (abs(cdxady) + abs(adxcdy)) * abs(bdz)
+        + (abs(adxbdy) + abs(bdxady)) * abs(cdz)
+    )
+    errbound = _O3D_ERR_A * permanent
+    if det > errbound or -det > errbound:
+        return det
+    return _orient3d_exact(ax, ay, az, bx, by, bz, cx, cy, cz, dx, dy, dz)
 
 
 @_jit
