@@ -1,12 +1,16 @@
-"""Builds the FastAPI app: routers, error handlers, body-size limit, metrics, and the store/queue lifespan.
+"""Builds the FastAPI app: routers, error handlers, body limits, metrics, docs, and the store/queue lifespan.
 
 ``create_app(settings)`` is what ``caging serve`` runs under uvicorn; ``service.export_openapi`` calls it
-to dump the spec (building the app touches no store: that happens at start-up).
+to dump the spec (building the app touches no store: that happens at start-up). ``/docs`` and ``/redoc``
+are served with their assets from the ``fastapi-offline`` package, so they work without a network.
 """
 
 from __future__ import annotations
 
+import asyncio
 import logging
+import threading
+import time
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from typing import Any
@@ -14,7 +18,9 @@ from typing import Any
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
+from fastapi_offline import FastAPIOffline
 from starlette.exceptions import HTTPException as StarletteHTTPException
+from starlette.routing import Match
 
 from service.catalog import Catalog
 from service.errors import ApiError, validation_error
@@ -32,7 +38,7 @@ log = logging.getLogger("caging.app")
 _HTTP_CODES = {401: "unauthorized", 404: "not_found", 405: "method_not_allowed", 413: "body_too_large"}
 
 
-class _BodyTooLarge(StarletteHTTPException):
+class _BodyRejected(StarletteHTTPException):
     """Raised from ``receive`` mid-stream; an HTTPException so FastAPI's body parsing passes it through."""
 
     def __init__(self, error: ApiError) -> None:
@@ -41,11 +47,24 @@ class _BodyTooLarge(StarletteHTTPException):
 
 
 class BodyLimitMiddleware:
-    """Answers 413 (naming the limit) for a body over ``max_bytes``, by Content-Length or while streaming."""
+    """Bounds request bodies: 413 (naming the limit) for a body over ``max_bytes``, by Content-Length or
+    while streaming, and 408 for a body that has not arrived in full ``timeout`` seconds after the request
+    started — the connection is then closed, so a client trickling its body cannot hold it open."""
 
-    def __init__(self, app: Any, max_bytes: int) -> None:
+    def __init__(self, app: Any, max_bytes: int, timeout: float = 30.0) -> None:
         self.app = app
         self.max_bytes = max_bytes
+        self.timeout = timeout
+
+    def _timed_out(self) -> ApiError:
+        return ApiError(
+            408,
+            "body_timeout",
+            f"the request body did not arrive within {self.timeout:g} s",
+            headers={"Connection": "close"},
+            limit="body_seconds",
+            maximum=self.timeout,
+        )
 
     def _reject(self, size: int | None) -> ApiError:
         said = f"{size} bytes" if size is not None else "larger"
@@ -73,14 +92,18 @@ class BodyLimitMiddleware:
                     return
         seen = 0
         started = False
+        deadline = time.monotonic() + self.timeout
 
         async def limited_receive() -> Any:
             nonlocal seen
-            message = await receive()
+            try:
+                message = await asyncio.wait_for(receive(), max(0.0, deadline - time.monotonic()))
+            except TimeoutError:
+                raise _BodyRejected(self._timed_out()) from None
             if message["type"] == "http.request":
                 seen += len(message.get("body", b""))
                 if seen > self.max_bytes:
-                    raise _BodyTooLarge(self._reject(None))
+                    raise _BodyRejected(self._reject(None))
             return message
 
         async def tracking_send(message: Any) -> None:
@@ -90,7 +113,7 @@ class BodyLimitMiddleware:
 
         try:
             await self.app(scope, limited_receive, tracking_send)
-        except _BodyTooLarge as exc:
+        except _BodyRejected as exc:
             if not started:
                 await _send_error(exc.api_error, scope, receive, send)
 
@@ -113,6 +136,16 @@ async def _request_validation_error(request: Request, exc: Exception) -> JSONRes
     return _error_response(validation_error(exc.errors()))
 
 
+def _allowed_methods(request: Request) -> str:
+    """Every method some route accepts at this path (Starlette names only the first route's)."""
+    methods: set[str] = set()
+    for route in request.app.router.routes:
+        route_methods = getattr(route, "methods", None)
+        if route_methods and route.matches(request.scope)[0] is not Match.NONE:
+            methods |= set(route_methods)
+    return ", ".join(sorted(methods))
+
+
 async def _http_error(request: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, StarletteHTTPException)
     error = getattr(exc, "api_error", None)
@@ -120,7 +153,10 @@ async def _http_error(request: Request, exc: Exception) -> JSONResponse:
         error = ApiError(422, "malformed_json", f"the body is not valid JSON: {exc.detail}")
     if not isinstance(error, ApiError):
         code = _HTTP_CODES.get(exc.status_code, "http_error")
-        error = ApiError(exc.status_code, code, str(exc.detail), headers=exc.headers)
+        headers = dict(exc.headers or {})
+        if exc.status_code == 405:
+            headers["Allow"] = _allowed_methods(request)
+        error = ApiError(exc.status_code, code, str(exc.detail), headers=headers)
     return _error_response(error)
 
 
@@ -140,12 +176,13 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         queue = JobQueue(settings, store)
         app.state.catalog = Catalog(settings, store, queue)
         metrics.attach(store, queue)
+        threading.Thread(target=_compile_kernels, args=(app,), name="compile-kernels", daemon=True).start()
         try:
             yield
         finally:
             store.close()
 
-    app = FastAPI(
+    app = FastAPIOffline(
         title="Two-finger caging service",
         version=API_VERSION,
         description=(
@@ -156,6 +193,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )
     app.state.settings = settings
     app.state.metrics = metrics
+    app.state.kernels = "compiling: the solver's kernels"
     app.include_router(objects.hot_router)  # first: the query route is the hot path, matched in order
     app.include_router(objects.router)
     app.include_router(health.router)
@@ -164,6 +202,19 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.add_exception_handler(RequestValidationError, _request_validation_error)
     app.add_exception_handler(StarletteHTTPException, _http_error)
     app.add_exception_handler(Exception, _unexpected_error)
-    app.add_middleware(BodyLimitMiddleware, max_bytes=settings.max_body_bytes)
+    app.add_middleware(BodyLimitMiddleware, max_bytes=settings.max_body_bytes, timeout=settings.body_timeout)
     app.add_middleware(MetricsMiddleware, metrics=metrics)
     return app
+
+
+def _compile_kernels(app: FastAPI) -> None:
+    """Load (or, with a cold cache, compile) the solver's kernels before ``/readyz`` says ok."""
+    from service.warmup import compile_kernels
+
+    try:
+        seconds = compile_kernels()
+        log.info("solver kernels ready in %.2fs", seconds)
+        app.state.kernels = "ok"
+    except Exception as exc:  # the kernels then compile on first use
+        log.exception("compiling the solver's kernels failed")
+        app.state.kernels = f"error: {type(exc).__name__}"

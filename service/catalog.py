@@ -8,6 +8,7 @@ concurrently or not — has one record, so it is computed once.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import re
 import struct
@@ -15,14 +16,17 @@ import time
 from typing import Any
 
 import numpy as np
+from pydantic import ValidationError
 
 import solver
-from service.errors import ApiError, solver_error
+from service.cache import Loaded
+from service.errors import ApiError, solver_error, validation_error
 from service.jobs import JobQueue
+from service.records import ObjectRecord
 from service.schemas import ObjectIn
 from service.serialize import cages_json, dumps, parse_configurations, results_json
 from service.settings import Settings
-from service.store import Loaded, ObjectRecord, Store
+from service.store import Store
 
 __all__ = ["object_id", "Catalog"]
 
@@ -47,6 +51,14 @@ class Catalog:
         self.settings = settings
         self.store = store
         self.queue = queue
+
+    def submit_json(self, body: bytes) -> ObjectRecord:
+        """``submit`` for a JSON body (an ``ObjectIn``); a 422 naming the position of what is invalid."""
+        try:
+            parsed = ObjectIn.model_validate_json(body)
+        except ValidationError as exc:
+            raise validation_error(exc.errors(include_url=False, include_input=False), strip=None) from None
+        return self.submit(parsed)
 
     def submit(self, body: ObjectIn) -> ObjectRecord:
         """Validate an object, store its geometry, and enqueue its job unless it is known already.
@@ -108,6 +120,16 @@ class Catalog:
         record = self.store.index.get(oid) if _OBJECT_ID.fullmatch(oid) else None
         if record is None:
             raise ApiError(404, "not_found", f"no object with id {oid!r}")
+        return record
+
+    def status(self, oid: str) -> ObjectRecord:
+        """The record of an object, its stage saying so when it waits for workers still compiling."""
+        record = self.record(oid)
+        if record.state == "queued" and not record.stage:
+            workers = self.queue.workers()
+            if not workers.ready:
+                stage = "compiling the solver's kernels" if workers.compiling else "waiting for a worker"
+                record = dataclasses.replace(record, stage=stage)
         return record
 
     def ready(self, oid: str) -> Loaded:

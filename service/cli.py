@@ -2,7 +2,8 @@
 
 Each subcommand is a ``Command``: a name, a help line, a function that adds its arguments and one that runs
 it. ``COMMANDS`` lists them; a new subcommand is one more entry (``main`` builds the parser from the list).
-Bad input prints one line on stderr and exits with status 2.
+Bad input (and an output that cannot be written) prints one line on stderr and exits with status 2. The
+command needs the ``service`` extra (``pip install '.[service]'``); without it, it says so in one line.
 """
 
 from __future__ import annotations
@@ -16,15 +17,19 @@ import shutil
 import signal
 import subprocess
 import sys
+import threading
+import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from pydantic import ValidationError
-
 __all__ = ["Command", "COMMANDS", "main", "CommandError"]
 
+log = logging.getLogger("caging.cli")
 EXIT_BAD_INPUT = 2
+EXIT_MISSING_EXTRA = 1
+#: Modules of the ``service`` extra: without them the command says which extra to install.
+_SERVICE_MODULES = {"pydantic", "pydantic_settings", "fastapi", "uvicorn", "huey", "orjson", "httpx", "tqdm"}
 #: Threads of the solver's parallel kernels: read once, when the solver is first imported in a process.
 _SOLVER_THREADS = "NUMBA_NUM_THREADS"
 _SOLVER_THREADING_LAYER = "NUMBA_THREADING_LAYER"
@@ -57,6 +62,8 @@ def _read_json(path: str) -> Any:
 
 
 def _validated(model: Any, doc: Any, path: str) -> Any:
+    from pydantic import ValidationError
+
     from service.errors import location, validation_error
 
     try:
@@ -104,18 +111,25 @@ def _analyze(args: argparse.Namespace, *, maximal: bool, minimal: bool) -> Any:
 def _write(doc: dict[str, Any], out: str | None) -> None:
     from service.serialize import dumps
 
-    data = dumps(doc) + b"\n"
+    _write_out(dumps(doc) + b"\n", out)
+
+
+def _write_out(data: bytes, out: str | None) -> None:
+    """``data`` to the file ``out`` (stdout when None or ``-``); a file that cannot be written is bad input."""
     if out is None or out == "-":
         sys.stdout.buffer.write(data)
         sys.stdout.flush()
-    else:
+        return
+    try:
         Path(out).write_bytes(data)
+    except OSError as exc:
+        raise CommandError(f"cannot write {out}: {exc.strerror or exc}") from None
 
 
-def _add_common(p: argparse.ArgumentParser) -> None:
+def _add_common(p: argparse.ArgumentParser, output: str = "OUT.json") -> None:
     p.add_argument("object", metavar="OBJECT.json", help='{"polygons": [[[x, y], ...], ...], "finger_radius": 0}')
     p.add_argument("--method", choices=("convex", "edges"), default="convex", help="maximal-cage method")
-    p.add_argument("-o", "--output", metavar="OUT.json", help="write here instead of stdout")
+    p.add_argument("-o", "--output", metavar=output, help="write here instead of stdout")
 
 
 def _add_solve(p: argparse.ArgumentParser) -> None:
@@ -170,7 +184,7 @@ def _xy(text: str) -> tuple[float, float]:
 
 
 def _add_render(p: argparse.ArgumentParser) -> None:
-    _add_common(p)
+    _add_common(p, output="OUT.svg")
     p.set_defaults(output=None)
     p.add_argument("--queries", metavar="CONFIGS.json", help="also draw these configurations, coloured by result")
     p.add_argument("--u", type=_xy, metavar="X,Y", help="draw the caging region of finger 2 with finger 1 at X,Y")
@@ -205,11 +219,7 @@ def _run_render(args: argparse.Namespace) -> int:
         raise CommandError(str(exc)) from None
     if region is not None and args.region_json:
         _write(region.to_dict(), args.region_json)
-    if args.output is None or args.output == "-":
-        sys.stdout.write(svg)
-        sys.stdout.flush()
-    else:
-        Path(args.output).write_text(svg)
+    _write_out(svg.encode(), args.output)
     return 0
 
 
@@ -218,6 +228,8 @@ def _run_render(args: argparse.Namespace) -> int:
 
 def _settings(args: argparse.Namespace) -> Any:
     """Settings from the environment, with the command-line overrides given."""
+    from pydantic import ValidationError
+
     from service.settings import Settings
 
     overrides = {k: v for k, v in vars(args).items() if k in Settings.model_fields and v is not None}
@@ -239,11 +251,63 @@ def _add_serve(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-worker", action="store_true", help="embedded mode: do not start the worker")
 
 
+class _Supervisor:
+    """Runs a child process and starts it again whenever it exits, until ``stop`` (which terminates it).
+
+    The embedded worker service is such a child: a consumer SIGKILLed (or crashed) is reaped at once — no
+    zombie — and replaced after a short pause that doubles while it keeps dying. The child asks to be
+    signalled when the thread that started it exits, so it also ends when this process is killed.
+    """
+
+    def __init__(self, cmd: list[str], env: dict[str, str], name: str) -> None:
+        self.cmd = cmd
+        self.env = env
+        self.name = name
+        self.proc: subprocess.Popen[bytes] | None = None
+        self._stopping = threading.Event()
+        self._lock = threading.Lock()
+        self._thread = threading.Thread(target=self._run, name=f"supervise-{name}", daemon=True)
+
+    def start(self) -> _Supervisor:
+        self._thread.start()
+        return self
+
+    def _run(self) -> None:
+        pause = 0.5
+        while True:
+            with self._lock:
+                if self._stopping.is_set():
+                    return
+                self.proc = subprocess.Popen(self.cmd, env=self.env)
+                started = time.monotonic()
+            status = self.proc.wait()
+            if self._stopping.is_set():
+                return
+            pause = 0.5 if time.monotonic() - started > 60 else min(2 * pause, 10.0)
+            log.warning("the %s exited with status %s; starting it again in %.1fs", self.name, status, pause)
+            if self._stopping.wait(pause):
+                return
+
+    def stop(self, timeout: float = 15.0) -> None:
+        with self._lock:
+            self._stopping.set()
+            proc = self.proc
+        if proc is not None and proc.poll() is None:
+            proc.send_signal(signal.SIGTERM)
+            try:
+                proc.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        self._thread.join(timeout=5)
+
+
 def _run_serve(args: argparse.Namespace) -> int:
-    """The API under uvicorn; in the embedded mode also a worker (a child process, reaping on start)."""
+    """The API under uvicorn; in the embedded mode also a worker service (a supervised child, reaping on
+    start)."""
     settings = _settings(args)
     _logging(settings.log_level)
-    worker: subprocess.Popen[bytes] | None = None
+    worker: _Supervisor | None = None
     if not settings.scale_out and not args.no_worker:
         env = dict(os.environ)
         env.update(
@@ -253,7 +317,7 @@ def _run_serve(args: argparse.Namespace) -> int:
         )
         env.setdefault(_SOLVER_THREADS, str(settings.compute_threads_per_worker))
         cmd = [sys.executable, "-m", "service.cli", "worker", "--embedded", "--parent-pid", str(os.getpid())]
-        worker = subprocess.Popen(cmd, env=env)
+        worker = _Supervisor(cmd, env, "embedded worker service").start()
     # Single queries are microseconds of work: a parallel kernel launch would cost more than it saves.
     os.environ.setdefault(_SOLVER_THREADS, str(settings.query_threads))
     # Queries run on the event loop and, for large batches, in worker threads at the same time: the
@@ -271,15 +335,11 @@ def _run_serve(args: argparse.Namespace) -> int:
             log_level=settings.log_level,
             access_log=settings.access_log,
             timeout_graceful_shutdown=5,
+            limit_concurrency=settings.max_connections,
         )
     finally:
         if worker is not None:
-            worker.send_signal(signal.SIGTERM)
-            try:
-                worker.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                worker.kill()
-                worker.wait()
+            worker.stop()
     return 0
 
 
@@ -326,6 +386,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except CommandError as exc:
         print(f"caging {args.command}: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except ModuleNotFoundError as exc:
+        if (exc.name or "").split(".")[0] not in _SERVICE_MODULES:
+            raise
+        extra = "pip install 'two-finger-caging[service]'"
+        print(f"caging {args.command}: error: needs the service extra ({extra}): no module {exc.name}", file=sys.stderr)
+        return EXIT_MISSING_EXTRA
     except KeyboardInterrupt:
         return 130
 

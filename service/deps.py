@@ -17,7 +17,9 @@ from service.errors import ApiError
 from service.metrics import Metrics
 from service.settings import Settings
 
-__all__ = ["CatalogDep", "SettingsDep", "MetricsDep", "require_api_key"]
+__all__ = ["CatalogDep", "SettingsDep", "MetricsDep", "require_api_key", "read_body", "JSON"]
+
+JSON = "application/json"
 
 
 async def get_settings(request: Request) -> Settings:
@@ -59,3 +61,29 @@ async def require_api_key(request: Request, key: Annotated[str | None, Security(
         raise ApiError(
             401, "unauthorized", "a valid X-API-Key header is required", headers={"WWW-Authenticate": "ApiKey"}
         )
+
+
+def _accepts(accepted: tuple[str, ...], media_type: str) -> bool:
+    return media_type in accepted or (
+        JSON in accepted and media_type.startswith("application/") and media_type.endswith("+json")
+    )
+
+
+async def read_body(request: Request, accepted: tuple[str, ...] = (JSON,)) -> tuple[str, bytes]:
+    """The body of a request and its media type, one of ``accepted`` (the first when no Content-Type is sent).
+
+    A body of any other type is a 415 naming the type sent and the types accepted. JSON also accepts the
+    ``application/*+json`` types. Routes that take more than one format pass them all and dispatch on the
+    media type returned.
+    """
+    header = request.headers.get("content-type")
+    media_type = header.split(";", 1)[0].strip().lower() if header else accepted[0]
+    if not _accepts(accepted, media_type):
+        raise ApiError(
+            415,
+            "unsupported_media_type",
+            f"Content-Type {header!r} is not accepted here: send {' or '.join(accepted)}",
+            content_type=header,
+            accepted=list(accepted),
+        )
+    return media_type, await request.body()

@@ -6,10 +6,11 @@ message. No FastAPI here, so the CLI and the SDK-side helpers can raise and read
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
-__all__ = ["ApiError", "validation_error", "solver_error", "location"]
+__all__ = ["ApiError", "Unavailable", "validation_error", "solver_error", "location", "limit_code"]
 
 
 class ApiError(Exception):
@@ -33,6 +34,24 @@ class ApiError(Exception):
 
     def body(self) -> dict[str, Any]:
         return {"error": {"code": self.code, "message": self.message, **self.fields}}
+
+
+class Unavailable(ApiError):
+    """A dependency (``"store"`` or ``"queue"``) did not answer: a 503 naming it, with ``Retry-After``.
+
+    The message names the dependency, its backend and the kind of failure, never an address: the body is
+    also what ``/readyz`` (open without a key) reports.
+    """
+
+    def __init__(self, dependency: str, backend: str, failure: str, retry_after: int = 1) -> None:
+        super().__init__(
+            503,
+            "unavailable",
+            f"the {dependency} ({backend}) is unavailable: {failure}; retry later",
+            headers={"Retry-After": str(retry_after)},
+            dependency=dependency,
+        )
+        self.dependency = dependency
 
 
 def location(loc: Sequence[str | int]) -> str:
@@ -61,6 +80,13 @@ def validation_error(errors: Iterable[Mapping[str, Any]], *, strip: str | None =
     return ApiError(422, "invalid_request", message, errors=items)
 
 
+def limit_code(limit: object) -> str:
+    """The code of a limit: the solver names some limits in prose (``"vertices after growing by the finger
+    radius"``); the API's ``limit`` field is always the leading identifier (``"vertices"``)."""
+    match = re.match(r"[a-z_]+", str(limit))
+    return match.group(0) if match else "unknown"
+
+
 def solver_error(exc: Exception) -> ApiError:
     """A 422 for the solver's ``InvalidObjectError`` / ``LimitExceededError`` / ``InvalidConfigurationError``."""
     to_dict = getattr(exc, "to_dict", None)
@@ -68,6 +94,7 @@ def solver_error(exc: Exception) -> ApiError:
     fields.pop("message", None)
     if "limit" in fields:
         code = "limit_exceeded"
+        fields["limit"] = limit_code(fields["limit"])
     elif "index" in fields or hasattr(exc, "index"):
         code = "invalid_configuration"
         fields.setdefault("index", getattr(exc, "index", None))

@@ -1,153 +1,176 @@
-"""The job queue: the only module that imports huey.
+"""The job lifecycle: claim, heartbeat, recovery of jobs whose worker died, retry, and the worker service.
 
-huey carries one JSON message per job (the object id) and runs the compute in worker *processes*. huey
-delivers at most once, so the service keeps its own job record per object (state, attempts, heartbeat,
-progress) in the store's index; a worker claims a job by a conditional update of that record, beats a
-heartbeat while it computes, and the reaper re-enqueues jobs whose worker has gone silent (SIGKILL, OOM) or
-whose message was lost, until ``max_attempts`` claims have been made — then the job ends ``failed``.
+The queue (``service.taskqueue``, the only huey import) delivers at most once, so the service keeps its own
+job record per object (state, attempts, heartbeat, progress) in the record index. A worker *claims* a job by
+a conditional update of that record, beats a heartbeat while it computes, and stores the artifact before
+the record says ``ready``. A job whose worker died is re-enqueued, found in three ways, fastest first:
 
-Embedded mode: ``SqliteHuey`` on ``<data_dir>/queue.sqlite3``. Scale-out mode: ``RedisHuey`` named after
-``CAGING_REDIS_PREFIX``. Messages are serialised as JSON, never pickle.
+1. the worker's consumer sees its process die (within a second) and re-enqueues the job it held;
+2. a worker service that died whole (consumer and workers, SIGKILL or a lost host) stops renewing its
+   *lease*; any other worker service's reaper re-enqueues its jobs once the lease is ``lease_timeout`` old;
+3. the backstop: a running job whose heartbeat is ``heartbeat_timeout`` old (a hung worker), and a queued
+   job whose message is lost, are re-enqueued by the reaper.
+
+After ``max_attempts`` claims the job ends ``failed``. A job that raises is retried only when the failure
+may pass (the store or the disk, memory); the solver's answer to the same input does not change, so
+anything the computation itself raises fails the job at once.
 """
 
 from __future__ import annotations
 
-import datetime as dt
+import contextlib
 import logging
 import os
+import signal
 import socket
 import threading
 import time
 import uuid
-from collections.abc import Callable
+from collections.abc import Iterable
 from typing import Any
 
-import orjson
-from huey import RedisHuey, SqliteHuey
-from huey.api import Huey
-from huey.consumer import Consumer, ConsumerStopped
-from huey.registry import Message
-from huey.serializer import Serializer
-
+from service.errors import Unavailable
+from service.records import ACTIVE_STATES, ObjectRecord
 from service.settings import Settings
-from service.store import ACTIVE_STATES, ObjectRecord, Store
+from service.store import Store
+from service.taskqueue import TaskQueue, die_with_parent
 
-__all__ = ["JsonSerializer", "JobCancelled", "JobQueue", "run_worker"]
+__all__ = ["JobCancelled", "JobQueue", "WorkerStatus", "run_worker", "is_transient"]
 
 log = logging.getLogger("caging.jobs")
 _MAX_ERROR_CHARS = 2000
-
-
-class JsonSerializer(Serializer):
-    """huey messages as JSON: a message is a dict of its fields, datetimes tagged; anything else is refused."""
-
-    def _serialize(self, data: Any) -> bytes:
-        return orjson.dumps(_encode(data))
-
-    def _deserialize(self, data: bytes) -> Any:
-        return _decode(orjson.loads(data))
-
-
-def _encode(value: Any) -> Any:
-    if isinstance(value, Message):
-        return {"$message": {k: _encode(v) for k, v in value._asdict().items()}}
-    if isinstance(value, dt.datetime):
-        return {"$datetime": value.isoformat()}
-    if isinstance(value, tuple | list):
-        return [_encode(v) for v in value]
-    if isinstance(value, dict):
-        return {str(k): _encode(v) for k, v in value.items()}
-    if value is None or isinstance(value, str | int | float | bool):
-        return value
-    raise TypeError(f"cannot put a {type(value).__name__} into a job message")
-
-
-def _decode(value: Any) -> Any:
-    if isinstance(value, list):
-        return [_decode(v) for v in value]
-    if isinstance(value, dict):
-        if set(value) == {"$message"}:
-            fields = value["$message"]
-            return Message(**{k: _decode(fields.get(k)) for k in Message._fields})
-        if set(value) == {"$datetime"}:
-            return dt.datetime.fromisoformat(value["$datetime"])
-        return {k: _decode(v) for k, v in value.items()}
-    return value
-
-
-def _make_huey(settings: Settings) -> Huey:
-    common: dict[str, Any] = {"results": False, "serializer": JsonSerializer(), "utc": True}
-    if settings.redis_url is None:
-        settings.data_dir.mkdir(parents=True, exist_ok=True)
-        return SqliteHuey("caging", filename=str(settings.data_dir / "queue.sqlite3"), **common)
-    return RedisHuey(settings.redis_prefix, url=settings.redis_url, blocking=True, read_timeout=1, **common)
+_STALE_LEASES = 3600.0  # leases this old are dropped by the reaper
+_HOST = socket.gethostname()
 
 
 class JobCancelled(Exception):
     """The job's record was deleted or handed to another worker while this one computed."""
 
 
-class JobQueue:
-    """Enqueue, execute and reap precompute jobs for objects in a ``Store``."""
+def is_transient(exc: BaseException, *, computing: bool) -> bool:
+    """Whether a failure may pass, so that the job is worth another attempt.
 
-    def __init__(self, settings: Settings, store: Store) -> None:
+    The store or the disk being unavailable, and memory, may pass; anything else the computation raises
+    (``computing``: inside ``solver.analyze``) is the solver's deterministic answer to this input — its
+    ``CagingError`` types (invalid object, a limit, a failed triangulation) or a bug — and would be raised
+    again. Outside the computation (reading the geometry, writing the artifact) every failure is I/O.
+    """
+    import solver
+
+    if isinstance(exc, solver.CagingError):
+        return False
+    if isinstance(exc, Unavailable | OSError | MemoryError):
+        return True
+    return not computing
+
+
+class WorkerStatus:
+    """The worker services alive now, from their leases: how many, and how many are still compiling."""
+
+    def __init__(self, leases: Iterable[dict[str, Any]], now: float, timeout: float) -> None:
+        live = [lease for lease in leases if now - float(lease.get("beat", 0.0)) <= timeout]
+        self.alive = len(live)
+        self.compiling = sum(1 for lease in live if lease.get("state") == "compiling")
+        self.ready = self.alive - self.compiling
+        self.ids = {str(lease.get("id")) for lease in live}
+
+    def check(self) -> str:
+        """``/readyz``'s check: ``ok`` when a worker service is ready to compute."""
+        if self.ready:
+            return "ok"
+        if self.compiling:
+            return "compiling: a worker is compiling the solver's kernels"
+        return "error: no worker is alive"
+
+
+class JobQueue:
+    """Enqueue, execute and recover precompute jobs for objects in a ``Store``."""
+
+    def __init__(self, settings: Settings, store: Store, *, consumer: bool = False) -> None:
         self.settings = settings
         self.store = store
-        self.huey = _make_huey(settings)
-        self._compute = self.huey.task(name="compute")(self.execute)
-        self.huey.on_startup(name="import-solver")(_import_solver)
+        self.tasks = TaskQueue(settings, self.execute, on_start=_import_solver, consumer=consumer)
+        self.consumer_id = ""  # the worker service's id, set before it forks its workers
 
     # -- producer side -------------------------------------------------------------------------------------
     def enqueue(self, object_id: str, delay: float = 0.0) -> None:
         """Send the job for ``object_id``; its record must already be committed as ``queued``."""
-        if delay > 0:
-            self._compute.schedule(args=(object_id,), delay=delay)
-        else:
-            self._compute(object_id)
+        self.tasks.send(object_id, delay)
 
     def depth(self) -> int:
         """Messages waiting: queued now plus scheduled for a retry."""
-        return int(self.huey.pending_count()) + int(self.huey.scheduled_count())
+        return self.tasks.depth()
 
     def ping(self) -> None:
-        self.huey.pending_count()
+        self.tasks.ping()
 
-    def _waiting_ids(self) -> set[str]:
-        tasks = list(self.huey.pending()) + list(self.huey.scheduled())
-        return {str(t.args[0]) for t in tasks if t.args}
+    def workers(self) -> WorkerStatus:
+        """The worker services alive, from their leases."""
+        return WorkerStatus(self.store.index.leases(), time.time(), self.settings.lease_timeout)
 
-    # -- reaper --------------------------------------------------------------------------------------------
-    def reap(self, dead_before: float | None = None) -> list[str]:
+    # -- recovery ------------------------------------------------------------------------------------------
+    def reap(self, dead_before: float | None = None, *, leases: bool = True) -> list[str]:
         """Re-enqueue jobs whose worker died or whose message was lost; the ids re-enqueued.
 
         A running job is dead when its heartbeat is older than ``dead_before`` (default: now minus
-        ``heartbeat_timeout``); a queued job is lost when it was enqueued before that and no message for it
-        waits in the queue. A job that has already been claimed ``max_attempts`` times ends ``failed``.
+        ``heartbeat_timeout``), or — with ``leases`` — when the lease of its worker service has expired. A
+        queued job is lost when it was enqueued before the cutoff and no message for it waits.
         """
-        cutoff = time.time() - self.settings.heartbeat_timeout if dead_before is None else dead_before
+        now = time.time()
+        cutoff = now - self.settings.heartbeat_timeout if dead_before is None else dead_before
+        live = self.workers().ids if leases else None
         waiting: set[str] | None = None
         requeued = []
         for rec in self.store.index.in_states(ACTIVE_STATES):
             if rec.state == "running":
-                if rec.heartbeat >= cutoff:
+                orphaned = (
+                    live is not None
+                    and rec.consumer
+                    and rec.consumer not in live
+                    and now - rec.heartbeat > self.settings.lease_timeout
+                )
+                if rec.heartbeat >= cutoff and not orphaned:
                     continue
+                why = "its worker service stopped" if orphaned and rec.heartbeat >= cutoff else "no heartbeat"
             else:
                 if rec.enqueued_at >= cutoff:
                     continue
                 if waiting is None:
-                    waiting = self._waiting_ids()
+                    waiting = self.tasks.waiting()
                 if rec.object_id in waiting:
                     continue
-            seen = {"state": rec.state, "token": rec.token, "heartbeat": rec.heartbeat, "enqueued_at": rec.enqueued_at}
-            if rec.attempts >= self.settings.max_attempts:
-                error = f"gave up after {rec.attempts} attempts: the worker was lost (last {rec.worker or 'none'})"
-                if self.store.index.update(rec.object_id, {"state": "failed", "error": error, "token": ""}, seen):
-                    log.warning("job %s failed: %s", rec.object_id, error)
-                continue
-            if self._requeue(rec.object_id, seen):
-                log.warning("job %s re-enqueued (%s, attempts %d)", rec.object_id, rec.state, rec.attempts)
+                why = "its message was lost"
+            if self._recover(rec, why):
                 requeued.append(rec.object_id)
         return requeued
+
+    def recover_workers(self, pids: Iterable[int]) -> list[str]:
+        """Re-enqueue the jobs held by these worker processes of this host, which died; the ids."""
+        names = {f"{_HOST}:{pid}" for pid in pids}
+        return [
+            rec.object_id
+            for rec in self.store.index.in_states(["running"])
+            if rec.worker in names and self._recover(rec, f"its worker {rec.worker} died")
+        ]
+
+    def drop_stale_leases(self) -> None:
+        now = time.time()
+        for lease in self.store.index.leases():
+            if now - float(lease.get("beat", 0.0)) > _STALE_LEASES:
+                self.store.index.drop_lease(str(lease.get("id")))
+
+    def _recover(self, rec: ObjectRecord, why: str) -> bool:
+        """Re-enqueue (or, after ``max_attempts`` claims, fail) a job found dead, if nobody changed it since."""
+        seen = {"state": rec.state, "token": rec.token, "heartbeat": rec.heartbeat, "enqueued_at": rec.enqueued_at}
+        if rec.attempts >= self.settings.max_attempts:
+            error = f"gave up after {rec.attempts} attempts: the worker was lost (last {rec.worker or 'none'})"
+            if self.store.index.update(rec.object_id, {"state": "failed", "error": error, "token": ""}, seen):
+                log.warning("job %s failed: %s", rec.object_id, error)
+            return False
+        if self._requeue(rec.object_id, seen):
+            log.warning("job %s re-enqueued (%s, attempts %d): %s", rec.object_id, rec.state, rec.attempts, why)
+            return True
+        return False
 
     def _requeue(self, object_id: str, where: dict[str, Any], delay: float = 0.0) -> bool:
         changes = {"state": "queued", "token": "", "progress": 0.0, "stage": "", "enqueued_at": time.time()}
@@ -168,7 +191,8 @@ class JobQueue:
             "token": uuid.uuid4().hex,
             "attempts": rec.attempts + 1,
             "heartbeat": time.time(),
-            "worker": f"{socket.gethostname()}:{os.getpid()}",
+            "worker": f"{_HOST}:{os.getpid()}",
+            "consumer": self.consumer_id,
             "progress": 0.0,
             "stage": "starting",
             "error": None,
@@ -182,10 +206,12 @@ class JobQueue:
             return
         started = time.time()
         run = _Attempt(self.store, rec, self.settings.heartbeat_interval)
+        computing = False
         try:
             import solver
 
             polygons, finger_radius = self.store.get_geometry(object_id)
+            computing = True
             analysis = solver.analyze(
                 polygons,
                 finger_radius,
@@ -193,6 +219,7 @@ class JobQueue:
                 max_vertices=self.settings.max_vertices,
                 progress=run.progress,
             )
+            computing = False
             t_store = time.perf_counter()
             self.store.put_artifact(object_id, analysis.to_bytes())
             timings = {k: float(v) for k, v in analysis.timings.items()}
@@ -216,17 +243,18 @@ class JobQueue:
         except JobCancelled:
             log.info("job %s cancelled", object_id)
         except Exception as exc:
-            self._failed(rec, exc)
+            self._failed(rec, exc, transient=is_transient(exc, computing=computing))
         finally:
             run.stop()
 
-    def _failed(self, rec: ObjectRecord, exc: Exception) -> None:
-        import solver
-
+    def _failed(self, rec: ObjectRecord, exc: Exception, *, transient: bool) -> None:
         message = (str(exc) or type(exc).__name__)[:_MAX_ERROR_CHARS]
         mine = {"token": rec.token}
-        if isinstance(exc, solver.CagingError) or rec.attempts >= self.settings.max_attempts:
-            log.warning("job %s failed: %s", rec.object_id, message)
+        if not transient or rec.attempts >= self.settings.max_attempts:
+            if transient:
+                log.warning("job %s failed after %d attempts: %s", rec.object_id, rec.attempts, message)
+            else:
+                log.warning("job %s failed (final, not retried: %s): %s", rec.object_id, type(exc).__name__, message)
             self.store.index.update(rec.object_id, {"state": "failed", "error": message, "token": ""}, mine)
             return
         delay = self.settings.retry_delay * 2 ** (rec.attempts - 1)
@@ -235,7 +263,7 @@ class JobQueue:
 
 
 def _import_solver() -> None:
-    """Worker start-up hook: pay the solver's import (and JIT) cost before the first job."""
+    """Worker start-up hook: pay the solver's import before the first job."""
     import solver  # noqa: F401
 
 
@@ -266,75 +294,109 @@ class _Attempt:
                 log.exception("heartbeat of job %s failed", self.object_id)
 
     def progress(self, fraction: float, stage: str) -> None:
-        """The solver's progress callback: record it (at most 5 times a second); stop if cancelled."""
+        """The solver's progress callback: record it (at most 5 times a second); stop if cancelled.
+
+        A store that is unavailable for a moment does not stop the computation (the heartbeat goes on
+        trying; the reaper is the backstop).
+        """
         if self.cancelled:
             raise JobCancelled(self.object_id)
         now = time.monotonic()
         if now - self._last >= 0.2:
             self._last = now
             self._best = max(self._best, min(1.0, max(0.0, float(fraction))))
-            self._touch({"progress": self._best, "stage": str(stage)})
+            with contextlib.suppress(Unavailable):
+                self._touch({"progress": self._best, "stage": str(stage)})
 
     def stop(self) -> None:
         self._stop.set()
         self._thread.join(timeout=5)
 
 
-class _Consumer(Consumer):
-    """huey's consumer with a periodic tick (reaper, parent watch) in its main loop, between health checks."""
+class _Lease:
+    """The lease of this worker service, renewed from the consumer's main loop."""
 
-    def __init__(self, huey: Huey, tick: Callable[[], bool], tick_interval: float, **options: Any) -> None:
-        super().__init__(huey, **options)
-        self._tick = tick
-        self._tick_interval = tick_interval
-        self._next_tick = 0.0
+    def __init__(self, jobs: JobQueue, workers: int) -> None:
+        self.jobs = jobs
+        self.id = jobs.consumer_id
+        self.doc = {"id": self.id, "host": _HOST, "pid": os.getpid(), "workers": workers, "started": time.time()}
+        self.state = "compiling"
+        self.renewed_since: float | None = None  # start of the current run of successful renewals
 
-    def loop(self, health_check_ts: float | None = None) -> float | None:
-        ts = super().loop(health_check_ts)
-        now = time.monotonic()
-        if now >= self._next_tick:
-            self._next_tick = now + self._tick_interval
-            if not self._tick():
-                self.stop(graceful=False)
-                raise ConsumerStopped()
-        return ts
+    def renew(self, state: str | None = None) -> None:
+        self.state = state or self.state
+        try:
+            self.jobs.store.index.put_lease(self.id, {**self.doc, "state": self.state, "beat": time.time()})
+        except Exception as exc:
+            self.renewed_since = None
+            log.warning("renewing the lease of worker service %s failed: %s", self.id, exc)
+        else:
+            self.renewed_since = self.renewed_since or time.monotonic()
+
+    def trusted(self) -> bool:
+        """Whether this service has reached the index for a whole lease period: only then are the others'
+        leases current enough to declare a worker service dead (after an outage every lease is stale)."""
+        since = self.renewed_since
+        return since is not None and time.monotonic() - since > self.jobs.settings.lease_timeout
+
+    def drop(self) -> None:
+        try:
+            self.jobs.store.index.drop_lease(self.id)
+        except Exception as exc:
+            log.warning("dropping the lease of worker service %s failed: %s", self.id, exc)
 
 
 def run_worker(settings: Settings, *, startup_reap: bool = False, parent_pid: int | None = None) -> None:
-    """Run a huey consumer with ``settings.workers`` worker processes and the reaper, until signalled.
+    """Run a worker service: a huey consumer with ``settings.workers`` processes, its lease and the reaper.
 
-    ``startup_reap`` (the embedded mode, where this is the only worker) first re-enqueues every job that
-    was queued or running before this start; ``parent_pid`` makes the consumer exit when that process dies.
+    The solver's kernels are compiled first (in a child process, into numba's on-disk cache: the workers
+    are forked and must not inherit a started threading layer), while the lease says ``compiling``.
+    ``startup_reap`` (the embedded mode, where this is the only worker service) then re-enqueues every job
+    that was queued or running before this start; ``parent_pid`` makes this service exit with that process.
     """
+    from service.warmup import compile_in_subprocess
+
+    if parent_pid is not None:
+        die_with_parent(signal.SIGTERM, parent_pid)
     store = Store.from_settings(settings)
-    queue = JobQueue(settings, store)
+    jobs = JobQueue(settings, store, consumer=True)
+    jobs.consumer_id = f"{_HOST}:{os.getpid()}:{uuid.uuid4().hex[:8]}"
+    lease = _Lease(jobs, settings.workers)
+    interval = min(1.0, settings.lease_timeout / 4)
+    compile_in_subprocess(lambda: lease.renew("compiling"), interval)
     if startup_reap:
-        requeued = queue.reap(dead_before=time.time())
+        requeued = jobs.reap(dead_before=time.time(), leases=False)
         log.info("start-up: re-enqueued %d unfinished job(s)", len(requeued))
+    lease.renew("ready")
+    next_reap = time.monotonic() + settings.reaper_interval
+
+    def release() -> None:
+        # The consumer forks replacement workers from this process: hold no open connections here.
+        store.close()
+        jobs.tasks.close()
 
     def tick() -> bool:
-        try:
-            queue.reap()
-        except Exception:
-            log.exception("reaper failed")
-        finally:
-            # The consumer forks replacement workers from this process: hold no open connections here.
-            store.close()
-            queue.huey.storage.close()
+        nonlocal next_reap
+        lease.renew()
+        if time.monotonic() >= next_reap:
+            next_reap = time.monotonic() + settings.reaper_interval
+            try:
+                jobs.reap(leases=lease.trusted())
+                jobs.drop_stale_leases()
+            except Exception:
+                log.exception("reaper failed")
+        release()
         return parent_pid is None or os.getppid() == parent_pid
 
-    store.close()
-    consumer = _Consumer(
-        queue.huey,
-        tick,
-        settings.reaper_interval,
-        workers=settings.workers,
-        worker_type="process",
-        periodic=False,
-        initial_delay=0.05,
-        backoff=1.3,
-        max_delay=settings.poll_interval,
-        check_worker_health=True,
-        health_check_interval=1.0,
-    )
-    consumer.run()
+    def dead_workers(pids: list[int]) -> None:
+        try:
+            jobs.recover_workers(pids)
+        finally:
+            release()
+
+    release()
+    try:
+        jobs.tasks.consume(settings.workers, tick, interval, dead_workers)
+    finally:
+        lease.drop()
+        release()

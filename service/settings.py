@@ -38,12 +38,16 @@ class Settings(BaseSettings):
     max_polygons: int = Field(default=1_000, ge=1)
     max_body_bytes: int = Field(default=16 * 1024 * 1024, ge=1024)
     max_batch: int = Field(default=100_000, ge=1)
+    body_timeout: float = Field(default=30.0, gt=0)  # seconds for a whole request body to arrive (408 after)
+    max_connections: int = Field(default=1000, ge=1)  # open connections (and requests) before a 503
+    redis_timeout: float = Field(default=1.0, gt=0)  # seconds to connect to Redis and for each command
 
     max_attempts: int = Field(default=3, ge=1)
     retry_delay: float = Field(default=2.0, ge=0)
     heartbeat_interval: float = Field(default=2.0, gt=0)
     heartbeat_timeout: float = Field(default=60.0, gt=0)
-    reaper_interval: float = Field(default=5.0, gt=0)
+    lease_timeout: float = Field(default=5.0, gt=0)  # a worker service silent this long is dead
+    reaper_interval: float = Field(default=2.0, gt=0)
     poll_interval: float = Field(default=0.2, gt=0)
     retry_after: int = Field(default=1, ge=1)
     cache_size: int = Field(default=32, ge=1)

@@ -171,7 +171,7 @@ def test_delete_then_unknown(server: Server, client: CagingClient) -> None:
 def test_health_readiness_and_metrics(server: Server, client: CagingClient) -> None:
     assert httpx.get(f"{server.url}/healthz").json() == {"status": "ok"}
     ready = client.ready()
-    assert ready.status == "ok" and ready.checks == {"store": "ok", "queue": "ok"}
+    assert ready.status == "ok" and ready.checks == {"store": "ok", "queue": "ok", "workers": "ok", "kernels": "ok"}
     oid = client.upload(U_SHAPE).object_id
     client.wait_ready(oid, timeout=60)
     for _ in range(3):

@@ -17,7 +17,7 @@ from _service_server import U_SHAPE, Server, configurations, star, wait_for
 
 import solver
 from service.client import CagingClient, ObjectFailed
-from service.store import ObjectRecord, SqliteIndex
+from service.records import ObjectRecord, SqliteIndex
 
 FAST_REAPER = {
     "CAGING_WORKERS": "1",

@@ -19,7 +19,7 @@ from _service_server import BOTTLE, CUPS, REDIS_URL, Process, Server, configurat
 
 import solver
 from service.client import CagingClient
-from service.store import ObjectRecord, RedisIndex
+from service.records import ObjectRecord, RedisIndex
 
 pytestmark = pytest.mark.redis
 
@@ -61,7 +61,7 @@ def _index(prefix: str) -> RedisIndex:
 def test_replicas_and_workers_share_only_redis(cluster: dict) -> None:
     a, b = cluster["apis"]
     with CagingClient(a.url) as ca, CagingClient(b.url) as cb:
-        assert ca.ready().checks == {"store": "ok", "queue": "ok"}
+        assert ca.ready().checks == {"store": "ok", "queue": "ok", "workers": "ok", "kernels": "ok"}
         oid = ca.upload(BOTTLE).object_id
         status = cb.wait_ready(oid, timeout=60)
         ref = solver.analyze(solver.make_object(BOTTLE).canonical_polygons())

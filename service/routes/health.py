@@ -1,11 +1,12 @@
-"""Liveness, readiness (store and queue reachable) and Prometheus metrics."""
+"""Liveness, readiness (store, queue, a live worker, compiled kernels) and Prometheus metrics."""
 
 from __future__ import annotations
 
-from fastapi import APIRouter, Response
+from fastapi import APIRouter, Request, Response
 from fastapi.concurrency import run_in_threadpool
 
 from service.deps import CatalogDep, MetricsDep, SettingsDep
+from service.errors import ApiError
 from service.metrics import CONTENT_TYPE_LATEST
 from service.schemas import Health, Readiness
 
@@ -18,9 +19,15 @@ async def healthz() -> Health:
     return Health(status="ok")
 
 
+def _failure(exc: Exception) -> str:
+    """A failed check, without addresses: this endpoint is open without a key."""
+    return f"error: {exc.message}" if isinstance(exc, ApiError) else f"error: {type(exc).__name__}"
+
+
 @router.get("/readyz", response_model=Readiness, responses={503: {"model": Readiness}})
-async def readyz(catalog: CatalogDep, settings: SettingsDep, response: Response) -> Readiness:
-    """The store (index and blobs) and the queue answer; 503 naming the failing check otherwise."""
+async def readyz(request: Request, catalog: CatalogDep, settings: SettingsDep, response: Response) -> Readiness:
+    """Ready to serve: the store and the queue answer, a worker service is alive and has compiled the
+    solver's kernels (from the workers' leases), and so has this process; 503 naming what is not."""
 
     def check() -> dict[str, str]:
         checks = {}
@@ -29,7 +36,12 @@ async def readyz(catalog: CatalogDep, settings: SettingsDep, response: Response)
                 ping()
                 checks[name] = "ok"
             except Exception as exc:
-                checks[name] = f"error: {type(exc).__name__}: {exc}"
+                checks[name] = _failure(exc)
+        try:
+            checks["workers"] = catalog.queue.workers().check()
+        except Exception as exc:
+            checks["workers"] = _failure(exc)
+        checks["kernels"] = request.app.state.kernels
         return checks
 
     checks = await run_in_threadpool(check)

@@ -8,7 +8,7 @@ from fastapi import APIRouter, Depends, Request, Response
 from fastapi.concurrency import run_in_threadpool
 
 from service.catalog import Catalog
-from service.deps import CatalogDep, SettingsDep, require_api_key
+from service.deps import JSON, CatalogDep, SettingsDep, read_body, require_api_key
 from service.errors import validation_error
 from service.schemas import (
     ErrorOut,
@@ -36,14 +36,19 @@ router = APIRouter(
 # The query route alone, included first (routes are matched in order): it checks the key itself.
 hot_router = APIRouter(prefix="/v1/objects", tags=["objects"])
 
-_JSON = "application/json"
+_JSON = JSON
 _Responses = dict[int | str, dict[str, Any]]
 _ERR: dict[str, Any] = {"model": ErrorOut}
 _NOT_FOUND: _Responses = {404: {**_ERR, "description": "Unknown object id"}}
 _NOT_READY: _Responses = {409: {**_ERR, "description": "The object is not ready (its status is in the body)"}}
 _BAD_BODY: _Responses = {
+    408: {**_ERR, "description": "The body did not arrive in time (the connection is closed)"},
     413: {**_ERR, "description": "The body is over the size limit (the limit is named)"},
+    415: {**_ERR, "description": "The body's Content-Type is not accepted (the types accepted are named)"},
     422: {**_ERR, "description": "Invalid input, or over a limit (what, and where, is named in the body)"},
+}
+_UNAVAILABLE: _Responses = {
+    503: {**_ERR, "description": "The store or the queue is unavailable (named in the body); see Retry-After"}
 }
 # Bodies this large are validated off the event loop.
 _INLINE_BODY_BYTES = 64 * 1024
@@ -52,11 +57,16 @@ _INLINE_BODY_BYTES = 64 * 1024
 _ON_COLLISION = ("report", "reject")
 
 
+def _body_openapi(model: type[Any]) -> dict[str, Any]:
+    """The spec of a JSON body that a route reads and validates itself."""
+    schema = model.model_json_schema()
+    assert "$defs" not in schema, f"{model.__name__} must stay a flat schema to be inlined"
+    return {"required": True, "content": {_JSON: {"schema": schema}}}
+
+
 def _query_openapi() -> dict[str, Any]:
     """The query route reads its request itself (the hot path: no dependency or parameter machinery per
     request), so its parameters, security and body are declared here for the spec."""
-    schema = QueryIn.model_json_schema()
-    assert "$defs" not in schema, "QueryIn must stay a flat schema to be inlined"
     on_collision = "report: in_collision=true with null d values; reject: 422 listing the indices"
     return {
         "parameters": [
@@ -70,7 +80,7 @@ def _query_openapi() -> dict[str, Any]:
             },
         ],
         "security": [{"APIKeyHeader": []}],
-        "requestBody": {"required": True, "content": {_JSON: {"schema": schema}}},
+        "requestBody": _body_openapi(QueryIn),
     }
 
 
@@ -99,7 +109,7 @@ def _status(record: ObjectRecord) -> ObjectStatus:
 @hot_router.post(
     "/{object_id}/queries",
     response_model=QueryOut,
-    responses={**_AUTH, **_NOT_FOUND, **_NOT_READY, **_BAD_BODY},
+    responses={**_AUTH, **_NOT_FOUND, **_NOT_READY, **_BAD_BODY, **_UNAVAILABLE},
     openapi_extra=_query_openapi(),
 )
 async def query_object(request: Request) -> Response:
@@ -112,7 +122,7 @@ async def query_object(request: Request) -> Response:
         )
     catalog: Catalog = request.app.state.catalog
     object_id = request.path_params["object_id"]
-    body = await request.body()
+    _, body = await read_body(request)
     reject = on_collision == "reject"
     if len(body) <= _INLINE_BODY_BYTES:
         result = catalog.query(object_id, body, reject)
@@ -129,21 +139,28 @@ async def query_object(request: Request) -> Response:
         200: {"model": ObjectAccepted, "description": "Already computed: status is ready"},
         202: {"description": "Accepted: queued or running; Location names the object"},
         **_BAD_BODY,
+        **_UNAVAILABLE,
     },
+    openapi_extra={"requestBody": _body_openapi(ObjectIn)},
 )
-def create_object(body: ObjectIn, response: Response, catalog: CatalogDep) -> ObjectAccepted:
+async def create_object(request: Request, response: Response, catalog: CatalogDep) -> ObjectAccepted:
     """Upload an object; its id is the hash of its canonical geometry, radius and the solver's format version."""
-    record = catalog.submit(body)
+    _, body = await read_body(request)
+    # Parsing, validating and hashing a large object takes a while: never on the event loop.
+    record = await run_in_threadpool(catalog.submit_json, body)
     response.headers["Location"] = _location(record.object_id)
     if record.state == "ready":
         response.status_code = 200
     return ObjectAccepted(object_id=record.object_id, status=record.state)  # type: ignore[arg-type]
 
 
-@router.get("/{object_id}", response_model=ObjectStatus, responses=_NOT_FOUND)
+@router.get("/{object_id}", response_model=ObjectStatus, responses={**_NOT_FOUND, **_UNAVAILABLE})
 async def get_object(object_id: str, response: Response, catalog: CatalogDep, settings: SettingsDep) -> ObjectStatus:
-    """The object's job: status, progress, sizes, error, cage counts and timings; Retry-After while not ready."""
-    record = catalog.record(object_id)
+    """The object's job: status, progress, sizes, error, cage counts and timings; Retry-After while not ready.
+
+    A queued job waiting for a worker service that is still compiling the solver's kernels says so in its
+    stage."""
+    record = catalog.status(object_id)
     if record.state in ("queued", "running"):
         response.headers["Retry-After"] = str(settings.retry_after)
     return _status(record)
