@@ -23,6 +23,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.routing import Match
 
 from service.catalog import Catalog
+from service.deps import body_too_large
 from service.errors import ApiError, validation_error
 from service.jobs import JobQueue
 from service.metrics import Metrics, MetricsMiddleware
@@ -67,15 +68,7 @@ class BodyLimitMiddleware:
         )
 
     def _reject(self, size: int | None) -> ApiError:
-        said = f"{size} bytes" if size is not None else "larger"
-        return ApiError(
-            413,
-            "body_too_large",
-            f"the body is {said}, more than the limit of {self.max_bytes} bytes",
-            limit="body_bytes",
-            value=size,
-            maximum=self.max_bytes,
-        )
+        return body_too_large(self.max_bytes, size)
 
     async def __call__(self, scope: Any, receive: Any, send: Any) -> None:
         if scope["type"] != "http":

@@ -17,7 +17,7 @@ from service.errors import ApiError
 from service.metrics import Metrics
 from service.settings import Settings
 
-__all__ = ["CatalogDep", "SettingsDep", "MetricsDep", "require_api_key", "read_body", "JSON"]
+__all__ = ["CatalogDep", "SettingsDep", "MetricsDep", "require_api_key", "read_body", "body_too_large", "JSON"]
 
 JSON = "application/json"
 
@@ -69,12 +69,15 @@ def _accepts(accepted: tuple[str, ...], media_type: str) -> bool:
     )
 
 
-async def read_body(request: Request, accepted: tuple[str, ...] = (JSON,)) -> tuple[str, bytes]:
+async def read_body(
+    request: Request, accepted: tuple[str, ...] = (JSON,), max_bytes: int | None = None
+) -> tuple[str, bytes]:
     """The body of a request and its media type, one of ``accepted`` (the first when no Content-Type is sent).
 
     A body of any other type is a 415 naming the type sent and the types accepted. JSON also accepts the
     ``application/*+json`` types. Routes that take more than one format pass them all and dispatch on the
-    media type returned.
+    media type returned. ``max_bytes``: a limit of the route below the app's ``max_body_bytes`` (a 413
+    naming it, by Content-Length or while the body streams in).
     """
     header = request.headers.get("content-type")
     media_type = header.split(";", 1)[0].strip().lower() if header else accepted[0]
@@ -86,4 +89,28 @@ async def read_body(request: Request, accepted: tuple[str, ...] = (JSON,)) -> tu
             content_type=header,
             accepted=list(accepted),
         )
-    return media_type, await request.body()
+    if max_bytes is None:
+        return media_type, await request.body()
+    declared = request.headers.get("content-length", "")
+    if declared.isdigit() and int(declared) > max_bytes:
+        raise body_too_large(max_bytes, int(declared))
+    chunks, size = [], 0
+    async for chunk in request.stream():
+        size += len(chunk)
+        if size > max_bytes:
+            raise body_too_large(max_bytes, None)
+        chunks.append(chunk)
+    return media_type, b"".join(chunks)
+
+
+def body_too_large(maximum: int, size: int | None) -> ApiError:
+    """The 413 for a body over ``maximum`` bytes (``size`` when Content-Length said it)."""
+    said = f"{size} bytes" if size is not None else "larger"
+    return ApiError(
+        413,
+        "body_too_large",
+        f"the body is {said}, more than the limit of {maximum} bytes",
+        limit="body_bytes",
+        value=size,
+        maximum=maximum,
+    )

@@ -37,6 +37,7 @@ class Settings(BaseSettings):
     max_vertices: int = Field(default=5_000, ge=3)  # the largest size benchmarked to fit (bench_solver: 1.8 GB)
     max_polygons: int = Field(default=1_000, ge=1)
     max_body_bytes: int = Field(default=16 * 1024 * 1024, ge=1024)
+    max_object_bytes: int | None = Field(default=None, ge=1024)  # upload bodies; default from max_vertices
     max_batch: int = Field(default=100_000, ge=1)
     body_timeout: float = Field(default=30.0, gt=0)  # seconds for a whole request body to arrive (408 after)
     max_connections: int = Field(default=1000, ge=1)  # open connections (and requests) before a 503
@@ -72,6 +73,14 @@ class Settings(BaseSettings):
     def compute_threads_per_worker(self) -> int:
         """Solver threads per worker process: ``compute_threads``, or the cores shared among the workers."""
         return self.compute_threads or max(1, (os.cpu_count() or 1) // self.workers)
+
+    @property
+    def object_body_limit(self) -> int:
+        """Bytes of an upload body: ``max_object_bytes``, or room for ``max_vertices`` vertices written out
+        at length (128 bytes each, and 64 KiB more), never more than ``max_body_bytes``. An upload larger
+        than any valid object is refused before it is parsed."""
+        derived = 128 * self.max_vertices + 65536
+        return min(self.max_body_bytes, self.max_object_bytes or derived)
 
     @property
     def scale_out(self) -> bool:

@@ -1,13 +1,17 @@
-"""Crash and restart: a worker SIGKILLed mid-job, a job that keeps dying, a service stopped and started.
+"""Crash and restart: a worker SIGKILLed mid-job, a job that keeps dying, a service stopped and started,
+failures that are retried and failures that are final.
 
-The embedded mode with one worker process and a fast reaper (heartbeat timeout 3 s). Nothing that was
-accepted or computed may be lost.
+The embedded mode with one worker process. The heartbeat timeout is long (60 s): a killed worker must be
+noticed by its consumer within seconds, not by the heartbeat backstop. Nothing that was accepted or
+computed may be lost.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import signal
+import time
 from pathlib import Path
 
 import httpx
@@ -17,12 +21,14 @@ from _service_server import U_SHAPE, Server, configurations, star, wait_for
 
 import solver
 from service.client import CagingClient, ObjectFailed
+from service.errors import Unavailable
+from service.jobs import is_transient
 from service.records import ObjectRecord, SqliteIndex
 
 FAST_REAPER = {
     "CAGING_WORKERS": "1",
     "CAGING_HEARTBEAT_INTERVAL": "0.5",
-    "CAGING_HEARTBEAT_TIMEOUT": "3",
+    "CAGING_HEARTBEAT_TIMEOUT": "60",
     "CAGING_REAPER_INTERVAL": "0.5",
     "CAGING_MAX_ATTEMPTS": "2",
     "CAGING_RETRY_DELAY": "0.5",
@@ -71,10 +77,13 @@ def test_killed_worker_job_completes_and_survives_a_restart(tmp_path: Path) -> N
             first = _running(tmp_path, oid, 1)
             wait_for(lambda: client.status(oid).progress > 0, 30, 0.05, "progress")
             killed = _kill_worker(first)
+            t_kill = time.monotonic()
+            _running(tmp_path, oid, 2)
+            assert time.monotonic() - t_kill < 5.0  # the consumer saw its worker die
             status = client.wait_ready(oid, timeout=120)
             assert status.attempts == 2 and status.error is None
             assert str(killed) not in _record(tmp_path, oid).worker  # a replacement worker finished it
-            assert f"job {oid} re-enqueued (running, attempts 1)" in server.log()
+            assert f"job {oid} re-enqueued (running, attempts 1): its worker" in server.log()
             _same_answers(client, oid, BIG)
     finally:
         server.stop()
@@ -164,3 +173,45 @@ def test_a_failing_job_is_retried_then_ends_failed_with_its_error(tmp_path: Path
             assert f"job {oid} attempt 1 failed" in server.log() and "retrying in 0.5s" in server.log()
     finally:
         server.stop()
+
+
+def test_a_deterministic_failure_is_final_and_not_retried(tmp_path: Path) -> None:
+    """A stored geometry the solver rejects (here written behind the upload's validation: a bow tie)
+    fails the job at its first attempt; retrying the same input would fail the same way."""
+    api_only = Server(tmp_path, FAST_REAPER, extra=["--no-worker"]).start()
+    try:
+        with CagingClient(api_only.url) as client:
+            oid = client.upload(U_SHAPE).object_id
+    finally:
+        api_only.stop()
+    (geometry,) = (tmp_path / "blobs").rglob(f"{oid}.geometry.json")
+    geometry.write_text(json.dumps({"polygons": [[[0, 0], [1, 1], [1, 0], [0, 1]]], "finger_radius": 0.0}))
+
+    server = Server(tmp_path, {**FAST_REAPER, "CAGING_MAX_ATTEMPTS": "3"}).start()
+    try:
+        with CagingClient(server.url) as client:
+            with pytest.raises(ObjectFailed) as failed:
+                client.wait_ready(oid, timeout=60)
+            status = failed.value.status
+            assert status.attempts == 1 and "self-intersect" in (status.error or "")
+            assert f"job {oid} failed (final, not retried: InvalidObjectError)" in server.log()
+    finally:
+        server.stop()
+
+
+@pytest.mark.parametrize(
+    ("exc", "computing", "transient"),
+    [
+        (solver.InvalidObjectError("bad"), True, False),
+        (solver.CagingError("triangulating the free space failed"), True, False),
+        (ValueError("a bug, for this input"), True, False),
+        (IndexError("a bug, for this input"), True, False),
+        (MemoryError(), True, True),
+        (OSError("disk"), False, True),
+        (FileNotFoundError("no geometry stored"), False, True),
+        (ValueError("corrupt blob"), False, True),
+    ],
+)
+def test_which_failures_are_retried(exc: BaseException, computing: bool, transient: bool) -> None:
+    assert is_transient(exc, computing=computing) is transient
+    assert is_transient(Unavailable("store", "Redis", "connection refused"), computing=True)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import concurrent.futures
 import os
 import signal
+import time
 import uuid
 from pathlib import Path
 
@@ -37,7 +38,8 @@ def cluster(tmp_path_factory: pytest.TempPathFactory):
         "CAGING_ARTIFACTS": "redis",
         "CAGING_WORKERS": "1",
         "CAGING_HEARTBEAT_INTERVAL": "0.5",
-        "CAGING_HEARTBEAT_TIMEOUT": "3",
+        "CAGING_HEARTBEAT_TIMEOUT": "60",  # the backstop: dead workers must be found sooner
+        "CAGING_LEASE_TIMEOUT": "2",
         "CAGING_REAPER_INTERVAL": "0.5",
     }
     root = tmp_path_factory.mktemp("redis")
@@ -108,16 +110,34 @@ def test_a_killed_worker_service_is_taken_over(cluster: dict) -> None:
         pid = int(rec.worker.rsplit(":", 1)[1])
         victim = next(w for w in cluster["workers"] if _in_group(pid, w.pid))
         victim.stop(signal.SIGKILL)  # the whole worker service: consumer and its worker process
+        t_kill = time.monotonic()
+        wait_for(lambda: (r := index.get(oid)) is not None and r.attempts == 2, 30, 0.05, "the takeover")
+        assert time.monotonic() - t_kill < 8.0  # its lease (2 s) expired: no waiting for the heartbeat
         status = client.wait_ready(oid, timeout=120)
         assert status.attempts == 2
         survivor = next(w for w in cluster["workers"] if w is not victim)
-        assert f"job {oid} re-enqueued (running, attempts 1)" in survivor.log()
+        assert f"job {oid} re-enqueued (running, attempts 1): its worker service stopped" in survivor.log()
         assert f"job {oid} ready" in survivor.log()
         ref = solver.analyze(solver.make_object(polygons).canonical_polygons())
         configs = configurations(polygons, 200, seed=2)
         np.testing.assert_array_equal(client.query(oid, configs).d_plus, ref.query(configs).d_plus)
     counts = index.count_by_state()
     assert counts["ready"] == 3 and counts["queued"] == counts["running"] == 0
+
+
+def test_a_killed_worker_process_is_replaced_by_its_consumer(cluster: dict) -> None:
+    a, _ = cluster["apis"]
+    index = _index(cluster["prefix"])
+    polygons = star(1200, seed=34)
+    with CagingClient(a.url) as client:
+        oid = client.upload(polygons).object_id
+        rec = wait_for(lambda: (r := index.get(oid)) and r.state == "running" and r.progress > 0 and r, 60, 0.05)
+        os.kill(int(rec.worker.rsplit(":", 1)[1]), signal.SIGKILL)  # one worker process, not its service
+        t_kill = time.monotonic()
+        wait_for(lambda: (r := index.get(oid)) is not None and r.attempts == 2, 30, 0.05, "the re-enqueue")
+        assert time.monotonic() - t_kill < 5.0
+        assert client.wait_ready(oid, timeout=120).attempts == 2
+    assert f"job {oid} re-enqueued (running, attempts 1): its worker" in "".join(w.log() for w in cluster["workers"])
 
 
 def _in_group(pid: int, leader: int) -> bool:

@@ -143,9 +143,13 @@ async def query_object(request: Request) -> Response:
     },
     openapi_extra={"requestBody": _body_openapi(ObjectIn)},
 )
-async def create_object(request: Request, response: Response, catalog: CatalogDep) -> ObjectAccepted:
-    """Upload an object; its id is the hash of its canonical geometry, radius and the solver's format version."""
-    _, body = await read_body(request)
+async def create_object(
+    request: Request, response: Response, catalog: CatalogDep, settings: SettingsDep
+) -> ObjectAccepted:
+    """Upload an object; its id is the hash of its canonical geometry, radius and the solver's format version.
+
+    A body larger than any valid object can be (``object_body_limit``) is refused before it is parsed."""
+    _, body = await read_body(request, max_bytes=settings.object_body_limit)
     # Parsing, validating and hashing a large object takes a while: never on the event loop.
     record = await run_in_threadpool(catalog.submit_json, body)
     response.headers["Location"] = _location(record.object_id)
