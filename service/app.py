@@ -1,8 +1,8 @@
 """Builds the FastAPI app: routers, error handlers, body limits, metrics, docs, and the store/queue lifespan.
 
 ``create_app(settings)`` is what ``caging serve`` runs under uvicorn; ``service.export_openapi`` calls it
-to dump the spec (building the app touches no store: that happens at start-up). ``/docs`` and ``/redoc``
-are served with their assets from the ``fastapi-offline`` package, so they work without a network.
+to dump the spec (building the app touches no store: that happens at start-up). ``/docs`` (Swagger UI) is
+served with its assets from the ``fastapi-offline`` package, so it works without a network.
 """
 
 from __future__ import annotations
@@ -129,14 +129,18 @@ async def _request_validation_error(request: Request, exc: Exception) -> JSONRes
     return _error_response(validation_error(exc.errors()))
 
 
+_METHODS = ("DELETE", "GET", "HEAD", "PATCH", "POST", "PUT")
+
+
 def _allowed_methods(request: Request) -> str:
     """Every method some route accepts at this path (Starlette names only the first route's)."""
-    methods: set[str] = set()
-    for route in request.app.router.routes:
-        route_methods = getattr(route, "methods", None)
-        if route_methods and route.matches(request.scope)[0] is not Match.NONE:
-            methods |= set(route_methods)
-    return ", ".join(sorted(methods))
+    routes = request.app.router.routes
+    allowed = [
+        method
+        for method in _METHODS
+        if any(route.matches({**request.scope, "method": method})[0] is Match.FULL for route in routes)
+    ]
+    return ", ".join(allowed)
 
 
 async def _http_error(request: Request, exc: Exception) -> JSONResponse:
@@ -176,6 +180,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             store.close()
 
     app = FastAPIOffline(
+        redoc_url=None,  # ReDoc would still fetch its logo from a CDN
         title="Two-finger caging service",
         version=API_VERSION,
         description=(

@@ -146,9 +146,12 @@ def test_not_ready_object_is_409_with_retry_after(server: Server, client: Caging
         ("GET", "maximal-cages", None),
         ("GET", "minimal-cages", None),
         ("POST", "queries", {"configurations": [[[5, 5], [6, 6]]]}),
+        ("GET", "render.svg", None),
+        ("GET", "caging-region?u=0,0", None),
     ]:
         r = httpx.request(method, f"{server.url}/v1/objects/{oid}/{path}", json=doc)
         assert r.status_code == 409, r.text
+        assert r.headers["retry-after"] == "1", path
         assert r.json()["error"]["code"] == "not_ready"
         assert r.json()["error"]["status"] in ("queued", "running")
     client.delete(oid)  # cancels the job

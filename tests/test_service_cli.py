@@ -93,6 +93,18 @@ def test_bad_configurations_and_missing_files(bottle: Path, tmp_path: Path) -> N
     assert missing.returncode == 2 and "cannot read" in missing.stderr
     usage = caging("solve")
     assert usage.returncode == 2 and "OBJECT.json" in usage.stderr
+    for command in (["solve", str(bottle)], ["render", str(bottle)]):  # an output that cannot be written
+        out = caging(*command, "-o", str(tmp_path / "no-such-dir" / "out"))
+        assert out.returncode == 2 and out.stderr.count("\n") == 1, out.stderr
+        assert out.stderr.startswith(f"caging {command[0]}: error: cannot write ") and "No such file" in out.stderr
+
+
+def test_help_names_each_output_by_its_kind() -> None:
+    from service.cli import build_parser
+
+    subcommands = build_parser()._subparsers._group_actions[0].choices  # type: ignore[union-attr]
+    assert "-o OUT.svg" in subcommands["render"].format_help()
+    assert "-o OUT.json" in subcommands["solve"].format_help()
 
 
 def test_progress_bar_only_on_a_terminal(bottle: Path) -> None:

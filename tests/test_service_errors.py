@@ -5,6 +5,7 @@ One embedded server with small limits (so the limit cases are cheap), and one wi
 
 from __future__ import annotations
 
+import json
 import socket
 from typing import Any
 
@@ -21,6 +22,7 @@ LIMITS = {
     "CAGING_MAX_BATCH": "1000",
 }
 SQUARE = [[0, 0], [1, 0], [1, 1], [0, 1]]
+QUERY = {"configurations": [[[5, 5], [6, 6]]]}
 
 
 @pytest.fixture(scope="module")
@@ -128,7 +130,8 @@ def test_limits_are_named(server: Server) -> None:
     assert (error["limit"], error["value"], error["maximum"]) == ("polygons", 6, 5)
     growth = {"polygons": star(150), "finger_radius": 0.3}  # more than 200 vertices once grown by the radius
     error = _error(httpx.post(f"{server.url}/v1/objects", json=growth), 422, "limit_exceeded")
-    assert error["maximum"] == 200 and "vertices" in error["limit"]
+    assert (error["limit"], error["maximum"]) == ("vertices", 200)  # a code; the prose is in the message
+    assert "after growing by the finger radius" in error["message"]
 
 
 def test_huge_bodies_are_413(server: Server, ready_id: str) -> None:
@@ -217,6 +220,23 @@ def test_unknown_ids_are_404(server: Server, method: str, suffix: str) -> None:
 def test_unknown_routes_and_methods(server: Server) -> None:
     _error(httpx.get(f"{server.url}/v2/objects"), 404, "not_found")
     _error(httpx.put(f"{server.url}/v1/objects"), 405, "method_not_allowed")
+    options = httpx.options(f"{server.url}/v1/objects/{'0' * 64}")
+    _error(options, 405, "method_not_allowed")
+    assert options.headers["allow"] == "DELETE, GET"  # every route at the path, not the first one's
+    assert httpx.put(f"{server.url}/v1/objects").headers["allow"] == "POST"
+
+
+@pytest.mark.parametrize("content_type", ["text/plain", "application/x-www-form-urlencoded", "application/xml"])
+def test_bodies_that_are_not_json_are_415(server: Server, ready_id: str, content_type: str) -> None:
+    for path, doc in [("/v1/objects", {"polygons": U_SHAPE}), (f"/v1/objects/{ready_id}/queries", QUERY)]:
+        r = httpx.post(f"{server.url}{path}", content=json.dumps(doc), headers={"Content-Type": content_type})
+        error = _error(r, 415, "unsupported_media_type")
+        assert error["content_type"] == content_type and content_type in error["message"]
+        assert error["accepted"] == ["application/json"]
+    for content_type in ("application/json; charset=utf-8", "application/problem+json"):  # still JSON
+        r = httpx.post(f"{server.url}/v1/objects/{ready_id}/queries", content=json.dumps(QUERY),
+                       headers={"Content-Type": content_type})  # fmt: skip
+        assert r.status_code == 200, r.text
 
 
 @pytest.fixture(scope="module")

@@ -175,3 +175,28 @@ def test_draw_a_polygon(page: Any) -> None:
         assert abs(x - ex) < 0.05 and abs(y - ey) < 0.05
     assert page.locator("#picture svg .polygon").count() == 1
     assert page.errors == []
+
+
+def test_api_docs_work_without_a_network(browser: Any, server: Server) -> None:
+    """Swagger UI (``/docs``) loads its assets from the service itself: every other request is refused, and
+    the page still shows every operation of the API."""
+    context = browser.new_context(viewport={"width": 1280, "height": 880})
+    refused: list[str] = []
+
+    def only_the_service(route: Any) -> None:
+        if route.request.url.startswith(server.url):
+            route.continue_()
+        else:
+            refused.append(route.request.url)
+            route.abort()
+
+    context.route("**/*", only_the_service)
+    page = context.new_page()
+    try:
+        page.goto(f"{server.url}/docs")
+        page.wait_for_selector(".opblock", timeout=20_000)
+        assert page.locator(".opblock").count() >= 8
+        assert "/v1/objects/{object_id}/queries" in page.content()
+        assert refused == []
+    finally:
+        context.close()
