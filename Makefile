@@ -4,12 +4,13 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: install serve test lint typecheck pytest browser bench openapi clean
+.PHONY: install serve test lint typecheck pytest browser bench openapi clean docker-test
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	$(BIN)/python -m service.warmup   # compile the solver's kernels into numba's cache once
 	touch $(STAMP)
 
 install: $(STAMP)
@@ -18,7 +19,7 @@ serve: $(STAMP)
 	$(BIN)/caging serve
 
 lint: $(STAMP)
-	$(BIN)/ruff check solver service tests bench
+	$(BIN)/ruff check solver service tests bench scripts
 
 typecheck: $(STAMP)
 	$(BIN)/mypy
@@ -37,6 +38,11 @@ bench: $(STAMP)
 
 openapi: $(STAMP)
 	$(BIN)/python -m service.export_openapi
+
+# Opt-in, not part of `make test`: build the base image, the service image and Redis, run the image and the
+# compose scale-out with --network host, and check each end to end (needs root or a Docker engine).
+docker-test: $(STAMP)
+	bash scripts/docker_test.sh
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache

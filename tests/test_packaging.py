@@ -13,6 +13,7 @@ from __future__ import annotations
 import email
 import importlib.metadata
 import os
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -44,11 +45,23 @@ def _name(requirement: str) -> str:
     return requirement.strip().lower()
 
 
+def _source_copy(root: Path) -> Path:
+    """The files a build reads, copied (a build in the checkout would leave build/ and *.egg-info there)."""
+    source = root / "source"
+    source.mkdir()
+    for name in ("pyproject.toml", "README.md"):
+        shutil.copy(REPO / name, source / name)
+    for package in ("solver", "service"):
+        shutil.copytree(REPO / package, source / package, ignore=shutil.ignore_patterns("__pycache__"))
+    return source
+
+
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    out = tmp_path_factory.mktemp("wheel")
+    root = tmp_path_factory.mktemp("wheel")
+    out = root / "dist"
     subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w", str(out), str(REPO)],
+        [sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w", str(out), str(_source_copy(root))],
         check=True,
         capture_output=True,
         timeout=300,
@@ -115,7 +128,7 @@ def test_pip_install_from_the_index_into_a_fresh_venv(tmp_path: Path) -> None:
     """The real install: a fresh virtualenv, ``pip install .`` (dependencies from the index), JIT on."""
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=120)
-    pip = [str(venv / "bin" / "python"), "-m", "pip", "install", "-q", str(REPO)]
+    pip = [str(venv / "bin" / "python"), "-m", "pip", "install", "-q", str(_source_copy(tmp_path))]
     subprocess.run(pip, check=True, timeout=1800)
     run = subprocess.run(
         [str(venv / "bin" / "python"), "-I", "-c", ANALYSE], cwd=tmp_path, capture_output=True, text=True, timeout=900
