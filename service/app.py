@@ -10,7 +10,6 @@ from __future__ import annotations
 import asyncio
 import logging
 import threading
-import time
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from typing import Any
@@ -85,12 +84,13 @@ class BodyLimitMiddleware:
                     return
         seen = 0
         started = False
-        deadline = time.monotonic() + self.timeout
+        deadline = asyncio.get_running_loop().time() + self.timeout
 
         async def limited_receive() -> Any:
             nonlocal seen
             try:
-                message = await asyncio.wait_for(receive(), max(0.0, deadline - time.monotonic()))
+                async with asyncio.timeout_at(deadline):  # a timer handle, no task: cheap on the hot path
+                    message = await receive()
             except TimeoutError:
                 raise _BodyRejected(self._timed_out()) from None
             if message["type"] == "http.request":
