@@ -146,9 +146,12 @@ def test_not_ready_object_is_409_with_retry_after(server: Server, client: Caging
         ("GET", "maximal-cages", None),
         ("GET", "minimal-cages", None),
         ("POST", "queries", {"configurations": [[[5, 5], [6, 6]]]}),
+        ("GET", "render.svg", None),
+        ("GET", "caging-region?u=0,0", None),
     ]:
         r = httpx.request(method, f"{server.url}/v1/objects/{oid}/{path}", json=doc)
         assert r.status_code == 409, r.text
+        assert r.headers["retry-after"] == "1", path
         assert r.json()["error"]["code"] == "not_ready"
         assert r.json()["error"]["status"] in ("queued", "running")
     client.delete(oid)  # cancels the job
@@ -171,7 +174,7 @@ def test_delete_then_unknown(server: Server, client: CagingClient) -> None:
 def test_health_readiness_and_metrics(server: Server, client: CagingClient) -> None:
     assert httpx.get(f"{server.url}/healthz").json() == {"status": "ok"}
     ready = client.ready()
-    assert ready.status == "ok" and ready.checks == {"store": "ok", "queue": "ok"}
+    assert ready.status == "ok" and ready.checks == {"store": "ok", "queue": "ok", "workers": "ok", "kernels": "ok"}
     oid = client.upload(U_SHAPE).object_id
     client.wait_ready(oid, timeout=60)
     for _ in range(3):
