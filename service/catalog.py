@@ -10,19 +10,22 @@ from __future__ import annotations
 
 import base64
 import binascii
+import dataclasses
 import hashlib
 import re
 import struct
 import time
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
+from pydantic import ValidationError
 
 import solver
+from service.cache import Loaded
 from service.errors import ApiError, solver_error, validation_error
 from service.jobs import JobQueue
+from service.records import ObjectRecord
 from service.schemas import ObjectIn
 from service.serialize import (
     NDJSON,
@@ -34,7 +37,7 @@ from service.serialize import (
     results_json,
 )
 from service.settings import Settings
-from service.store import Loaded, ObjectRecord, Store
+from service.store import Store
 
 __all__ = ["object_id", "Catalog", "CageQuery", "encode_cursor", "decode_cursor", "DEFAULT_PAGE"]
 
@@ -62,7 +65,7 @@ def decode_cursor(cursor: str) -> int:
     )
 
 
-@dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True)
 class CageQuery:
     """Which cages of a list to answer: a filter (``min_margin``), a start (``cursor`` or ``offset``), at most
     ``limit`` of them (None: the default page, or everything for an export), and whether with pieces."""
@@ -92,6 +95,14 @@ class Catalog:
         self.settings = settings
         self.store = store
         self.queue = queue
+
+    def submit_json(self, body: bytes) -> ObjectRecord:
+        """``submit`` for a JSON body (an ``ObjectIn``); a 422 naming the position of what is invalid."""
+        try:
+            parsed = ObjectIn.model_validate_json(body)
+        except ValidationError as exc:
+            raise validation_error(exc.errors(include_url=False, include_input=False), strip=None) from None
+        return self.submit(parsed)
 
     def submit(self, body: ObjectIn) -> ObjectRecord:
         """Validate an object, store its geometry, and enqueue its job unless it is known already.
@@ -153,6 +164,16 @@ class Catalog:
         record = self.store.index.get(oid) if _OBJECT_ID.fullmatch(oid) else None
         if record is None:
             raise ApiError(404, "not_found", f"no object with id {oid!r}")
+        return record
+
+    def status(self, oid: str) -> ObjectRecord:
+        """The record of an object, its stage saying so when it waits for workers still compiling."""
+        record = self.record(oid)
+        if record.state == "queued" and not record.stage:
+            workers = self.queue.workers()
+            if not workers.ready:
+                stage = "compiling the solver's kernels" if workers.compiling else "waiting for a worker"
+                record = dataclasses.replace(record, stage=stage)
         return record
 
     def ready(self, oid: str) -> Loaded:

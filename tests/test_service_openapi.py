@@ -9,9 +9,10 @@ expressible in JSON Schema, so a schema-valid object may rightly be a 422.
 
 from __future__ import annotations
 
+import httpx
 import pytest
 import schemathesis
-from _service_server import REPO, Server
+from _service_server import REPO, Server, wait_for
 from hypothesis import HealthCheck, given, settings
 from schemathesis import GenerationMode, checks
 
@@ -42,6 +43,8 @@ def test_spec_documents_every_route() -> None:
 @pytest.fixture(scope="module")
 def live(tmp_path_factory: pytest.TempPathFactory):
     srv = Server(tmp_path_factory.mktemp("schemathesis"), {"CAGING_API_KEYS": API_KEY}).start()
+    # /readyz is a 503 while the worker compiles the kernels (a loaded machine takes seconds): wait it out
+    wait_for(lambda: httpx.get(f"{srv.url}/readyz", timeout=5).status_code == 200, 120, 0.2, "/readyz")
     yield srv
     srv.stop()
 
