@@ -8,6 +8,10 @@ __all__ = [
     "LimitExceededError",
     "InvalidConfigurationError",
     "ArtifactError",
+    "InvalidMeshError",
+    "MeshLimitExceededError",
+    "MissingDependencyError",
+    "UnsupportedError",
 ]
 
 
@@ -63,3 +67,83 @@ class InvalidConfigurationError(CagingError, ValueError):
 
 class ArtifactError(CagingError, ValueError):
     """Bytes that do not hold a valid serialized analysis (bad magic, version or layout)."""
+
+
+class InvalidMeshError(InvalidObjectError):
+    """A triangle mesh that is not one or more disjoint, closed, consistently outward-oriented, non-self-
+    intersecting bodies (3D objects, :mod:`solver.mesh`).
+
+    ``face`` and ``vertex`` are indices into the input as given; ``edge`` is a pair of input vertex indices;
+    ``body`` the index of a connected component (bodies numbered by their lowest face index); each is None
+    when the problem is not tied to one.
+    """
+
+    def __init__(
+        self,
+        reason: str,
+        *,
+        face: int | None = None,
+        edge: tuple[int, int] | None = None,
+        vertex: int | None = None,
+        body: int | None = None,
+        other_face: int | None = None,
+    ) -> None:
+        self.face = face
+        self.edge = edge
+        self.body = body
+        self.other_face = other_face
+        where = []
+        if body is not None:
+            where.append(f"body {body}")
+        if face is not None:
+            where.append(f"face {face}")
+        if edge is not None:
+            where.append(f"edge ({edge[0]}, {edge[1]})")
+        if vertex is not None and edge is None:
+            where.append(f"vertex {vertex}")
+        CagingError.__init__(self, f"{', '.join(where)}: {reason}" if where else reason)
+        self.reason = reason
+        self.polygon = None
+        self.vertex = vertex
+
+    def to_dict(self) -> dict[str, object]:
+        return {
+            "reason": self.reason,
+            "face": self.face,
+            "edge": list(self.edge) if self.edge is not None else None,
+            "vertex": self.vertex,
+            "body": self.body,
+            "other_face": self.other_face,
+            "message": str(self),
+        }
+
+
+class MeshLimitExceededError(InvalidMeshError, LimitExceededError):
+    """The mesh exceeds a configured limit (``limit`` names it: faces or vertices)."""
+
+    def __init__(self, limit: str, value: int, maximum: int) -> None:
+        self.limit = limit
+        self.value = value
+        self.maximum = maximum
+        InvalidMeshError.__init__(self, f"{limit} is {value}, more than the limit of {maximum}")
+
+    def to_dict(self) -> dict[str, object]:
+        d = InvalidMeshError.to_dict(self)
+        d.update(limit=self.limit, value=self.value, maximum=self.maximum)
+        return d
+
+
+class MissingDependencyError(CagingError, ImportError):
+    """An optional dependency is not installed; ``extra`` names the pip extra that brings it."""
+
+    def __init__(self, package: str, extra: str, purpose: str) -> None:
+        self.package = package
+        self.extra = extra
+        super().__init__(
+            f"{purpose} needs the optional package {package!r}: install the solver with its [{extra}] extra "
+            f"(pip install 'two-finger-caging[{extra}]')"
+        )
+
+
+class UnsupportedError(CagingError, NotImplementedError):
+    """A request the solver does not implement for this kind of object (e.g. minimal cages of 3D meshes)."""
