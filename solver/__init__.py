@@ -11,8 +11,12 @@ from .errors import (
     ArtifactError,
     CagingError,
     InvalidConfigurationError,
+    InvalidMeshError,
     InvalidObjectError,
     LimitExceededError,
+    MeshLimitExceededError,
+    MissingDependencyError,
+    UnsupportedError,
 )
 from .geometry import DEFAULT_MAX_VERTICES, CagingObject, make_object
 from .region import CagingRegion, RegionPiece, caging_region, default_bounds
@@ -40,4 +44,49 @@ __all__ = [
     "InvalidConfigurationError",
     "InvalidObjectError",
     "LimitExceededError",
+    "InvalidMeshError",
+    "MeshLimitExceededError",
+    "MissingDependencyError",
+    "UnsupportedError",
+    # 3D meshes (loaded on first use: `import solver` does not import trimesh, tetgen or the 3D kernels)
+    "Mesh",
+    "make_mesh",
+    "load_mesh",
+    "mesh_from_json",
+    "analyze_mesh",
+    "load_analysis",
+    "MeshAnalysis",
+    "MeshCageTable",
+    "MeshCagingRegion",
+    "MESH_FORMAT_VERSION",
+    "MESH_FILE_TYPES",
+    "DEFAULT_MAX_FACES",
+    "DEFAULT_MAX_MESH_VERTICES",
 ]
+
+_LAZY = {
+    "Mesh": "solver.mesh",
+    "make_mesh": "solver.mesh",
+    "load_mesh": "solver.mesh",
+    "mesh_from_json": "solver.mesh",
+    "MESH_FILE_TYPES": "solver.mesh",
+    "DEFAULT_MAX_FACES": "solver.mesh",
+    "DEFAULT_MAX_MESH_VERTICES": "solver.mesh",
+    "analyze_mesh": "solver.analysis3d",
+    "load_analysis": "solver.analysis3d",
+    "MeshAnalysis": "solver.analysis3d",
+    "MESH_FORMAT_VERSION": "solver.analysis3d",
+    "MeshCageTable": "solver.convex3d",
+    "MeshCagingRegion": "solver.region3d",
+}
+
+
+def __getattr__(name: str):
+    """The 3D API, imported on first use."""
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'solver' has no attribute {name!r}")

@@ -45,6 +45,8 @@ MAX_CELL_FACES = 48
 #: 3√3 ≈ 5.2 half-sizes of the centre: 6 keeps every least distance between cells and shared faces unchanged.
 FRUSTUM_SCALE = 6.0
 N_OUTER = 6
+#: Bucket grid of the point locator: about this many grid cells per free tetrahedron.
+LOCATOR_CELLS_PER_TET = 8.0
 
 # cube corners: index bit 0 -> x, bit 1 -> y, bit 2 -> z (0 low, 1 high)
 # faces in order -x, +x, -y, +y, -z, +z, each CCW seen from outside
@@ -509,18 +511,18 @@ def _assemble(P, T, faces, twin, free, root, mesh: Mesh, center, half, n_total: 
 # ------------------------------------------------------------------------------------------ point location
 def _build_locator(P: np.ndarray, T: np.ndarray, center: np.ndarray, half: float):
     lo = center - half
-    n = max(1, int(math.ceil((2.0 * len(T)) ** (1.0 / 3.0))))
+    n = max(1, int(math.ceil((LOCATOR_CELLS_PER_TET * len(T)) ** (1.0 / 3.0))))
     h = 2.0 * half / n
     X = P[T]  # (T, 4, 3)
     tlo = X.min(axis=1)
     thi = X.max(axis=1)
     counts = np.zeros(n * n * n + 1, dtype=np.int64)
-    _bucket(tlo, thi, lo, h, n, counts, np.empty(0, np.int64), True)
+    _bucket(P, T, tlo, thi, lo, h, n, counts, np.empty(0, np.int64), True)
     start = np.zeros(n * n * n + 1, dtype=np.int64)
     np.cumsum(counts[:-1], out=start[1:])
     tets = np.empty(int(start[-1]), dtype=np.int64)
     fill = start[:-1].copy()
-    _bucket(tlo, thi, lo, h, n, fill, tets, False)
+    _bucket(P, T, tlo, thi, lo, h, n, fill, tets, False)
     return lo.astype(np.float64), np.array([h, n], dtype=np.float64), start, tets
 
 
@@ -531,15 +533,42 @@ def _cell_index(x, lo, h, n):
 
 
 @nb.njit(cache=True)
-def _bucket(tlo, thi, lo, h, n, out, tets, counting):
-    # bucket ranges use the same monotone formula as the query, so a point in a tetrahedron's box finds it
+def _bucket(P, T, tlo, thi, lo, h, n, out, tets, counting):
+    """Bucket each tetrahedron into the grid cells it may meet. Ranges use the query's monotone formula, and a
+    cell is skipped only when it lies beyond one of the tetrahedron's face planes by a clear float margin, so
+    a point in a tetrahedron always finds it in its grid cell."""
+    hb = 0.5 * h * (1.0 + 1e-9)
     for t in range(tlo.shape[0]):
         i0, i1 = _cell_index(tlo[t, 0], lo[0], h, n), _cell_index(thi[t, 0], lo[0], h, n)
         j0, j1 = _cell_index(tlo[t, 1], lo[1], h, n), _cell_index(thi[t, 1], lo[1], h, n)
         k0, k1 = _cell_index(tlo[t, 2], lo[2], h, n), _cell_index(thi[t, 2], lo[2], h, n)
+        nrm = np.empty((4, 4))
+        for f in range(4):
+            a = P[T[t, _LOCAL_NB[f, 0]]]
+            b = P[T[t, _LOCAL_NB[f, 1]]]
+            c = P[T[t, _LOCAL_NB[f, 2]]]
+            ux, uy, uz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+            vx, vy, vz = c[0] - a[0], c[1] - a[1], c[2] - a[2]
+            nx_, ny_, nz_ = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
+            nrm[f, 0], nrm[f, 1], nrm[f, 2] = nx_, ny_, nz_
+            nrm[f, 3] = nx_ * a[0] + ny_ * a[1] + nz_ * a[2]
         for k in range(k0, k1 + 1):
             for j in range(j0, j1 + 1):
                 for i in range(i0, i1 + 1):
+                    cx_ = lo[0] + (i + 0.5) * h
+                    cy_ = lo[1] + (j + 0.5) * h
+                    cz_ = lo[2] + (k + 0.5) * h
+                    skip = False
+                    for f in range(4):
+                        nx_, ny_, nz_ = nrm[f, 0], nrm[f, 1], nrm[f, 2]
+                        amax = abs(nx_) + abs(ny_) + abs(nz_)
+                        gap = nx_ * cx_ + ny_ * cy_ + nz_ * cz_ - nrm[f, 3] - amax * hb
+                        scale = abs(nrm[f, 3]) + amax * (abs(cx_) + abs(cy_) + abs(cz_) + h)
+                        if gap > 1e-9 * scale:
+                            skip = True
+                            break
+                    if skip:
+                        continue
                     c = (k * n + j) * n + i
                     if counting:
                         out[c] += 1
@@ -548,31 +577,53 @@ def _bucket(tlo, thi, lo, h, n, out, tets, counting):
                         out[c] += 1
 
 
+_LOCAL_NB = _LOCAL.copy()
 _FACES_NB = _CUBE_FACES.copy()
 
 
 @nb.njit(cache=True)
+def _in_cone(p, corners, center, faces, k):
+    """Exactly: 1 if p is inside the cone from the centre over cube face k (four planes through the centre),
+    2 if on its boundary, 0 if outside."""
+    on = False
+    for e in range(4):
+        qa = corners[faces[k, e]]
+        qb = corners[faces[k, (e + 1) % 4]]
+        qr = corners[faces[k, (e + 2) % 4]]
+        s = o3(center, qa, qb, p)
+        if s == 0:
+            on = True
+        elif s != o3(center, qa, qb, qr):
+            return 0
+    return 2 if on else 1
+
+
+@nb.njit(cache=True)
+def _in_positive_tet(p, a, b, c, d) -> bool:
+    """Exactly: p in the closed tetrahedron abcd with orient3d(a, b, c, d) > 0."""
+    return o3(p, b, c, d) >= 0 and o3(a, p, c, d) >= 0 and o3(a, b, p, d) >= 0 and o3(a, b, c, p) >= 0
+
+
+@nb.njit(cache=True)
 def _locate_one(P, T, tet_cell, lo, h, n, start, tets, corners, center, n_inner, faces, p):
-    hi0 = corners[7, 0]
-    hi1 = corners[7, 1]
-    hi2 = corners[7, 2]
-    lo0 = corners[0, 0]
-    lo1 = corners[0, 1]
-    lo2 = corners[0, 2]
-    if p[0] < lo0 or p[0] > hi0 or p[1] < lo1 or p[1] > hi1 or p[2] < lo2 or p[2] > hi2:
-        for k in range(6):
-            inside = True
-            for e in range(4):
-                qa = corners[faces[k, e]]
-                qb = corners[faces[k, (e + 1) % 4]]
-                qr = corners[faces[k, (e + 2) % 4]]
-                ref = o3(center, qa, qb, qr)
-                s = o3(center, qa, qb, p)
-                if s != 0 and s != ref:
-                    inside = False
-                    break
-            if inside:
-                return n_inner + k
+    if (
+        p[0] < corners[0, 0] or p[0] > corners[7, 0] or p[1] < corners[0, 1] or p[1] > corners[7, 1]
+        or p[2] < corners[0, 2] or p[2] > corners[7, 2]
+    ):  # fmt: skip
+        # outside the closed cube: the cone of the dominant coordinate first (a guess), then all in order
+        ax = 0
+        best = -1.0
+        for a in range(3):
+            x = abs(p[a] - center[a])
+            if x > best:
+                best = x
+                ax = a
+        k = 2 * ax + (1 if p[ax] > center[ax] else 0)
+        if _in_cone(p, corners, center, faces, k) == 1:  # interior: no other cone holds p
+            return n_inner + k
+        for kk in range(6):  # on a boundary (or a wrong guess): the first cone in face order
+            if _in_cone(p, corners, center, faces, kk) != 0:
+                return n_inner + kk
         return -2  # unreachable: the cones cover space
     i = _cell_index(p[0], lo[0], h, n)
     j = _cell_index(p[1], lo[1], h, n)
@@ -580,7 +631,7 @@ def _locate_one(P, T, tet_cell, lo, h, n, start, tets, corners, center, n_inner,
     c = (k * n + j) * n + i
     for m in range(start[c], start[c + 1]):
         t = tets[m]
-        if point_in_tetrahedron(p, P[T[t, 0]], P[T[t, 1]], P[T[t, 2]], P[T[t, 3]]):
+        if _in_positive_tet(p, P[T[t, 0]], P[T[t, 1]], P[T[t, 2]], P[T[t, 3]]):
             return tet_cell[t]
     return -1
 
