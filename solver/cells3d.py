@@ -46,7 +46,7 @@ MAX_CELL_FACES = 48
 FRUSTUM_SCALE = 6.0
 N_OUTER = 6
 #: Bucket grid of the point locator: about this many grid cells per free tetrahedron.
-LOCATOR_CELLS_PER_TET = 8.0
+LOCATOR_CELLS_PER_TET = 32.0
 
 # cube corners: index bit 0 -> x, bit 1 -> y, bit 2 -> z (0 low, 1 high)
 # faces in order -x, +x, -y, +y, -z, +z, each CCW seen from outside
@@ -69,8 +69,8 @@ class CellComplex:
     center: np.ndarray
     half: float
     points: np.ndarray  # (P, 3): mesh vertices, then the 8 cube corners, then Steiner points
-    tets: np.ndarray  # (T, 4) free tetrahedra
-    tet_cell: np.ndarray  # (T,)
+    tets: np.ndarray  # (T, 4) all tetrahedra of the cube, orient3d > 0
+    tet_cell: np.ndarray  # (T,) the cell of each free tetrahedron, -1 inside the object
     cell_vptr: np.ndarray
     cell_xyz: np.ndarray
     cell_tptr: np.ndarray
@@ -496,7 +496,12 @@ def _assemble(P, T, faces, twin, free, root, mesh: Mesh, center, half, n_total: 
     np.cumsum(np.bincount(a_, minlength=r), out=adj_ptr[1:])
     cvptr, cxyz, ctptr, ctri, ceptr, cedge = cells.arrays()
     ivptr, ixyz, itptr, itri, ieptr, iedge = ifs.arrays()
-    Tf = np.ascontiguousarray(T[free_t])
+    # the locator holds every tetrahedron (object ones with cell -1): a point strictly inside an object
+    # tetrahedron is answered at once instead of after testing every free candidate
+    Tf = np.ascontiguousarray(T)
+    all_cell = np.full(len(T), -1, dtype=np.int64)
+    all_cell[free_t] = tet_cell
+    tet_cell = all_cell
     origin, params, start, lt = _build_locator(P, Tf, center, half)
     return CellComplex(
         center=np.asarray(center, dtype=np.float64), half=float(half), points=P, tets=Tf,
@@ -599,9 +604,22 @@ def _in_cone(p, corners, center, faces, k):
 
 
 @nb.njit(cache=True)
-def _in_positive_tet(p, a, b, c, d) -> bool:
-    """Exactly: p in the closed tetrahedron abcd with orient3d(a, b, c, d) > 0."""
-    return o3(p, b, c, d) >= 0 and o3(a, p, c, d) >= 0 and o3(a, b, p, d) >= 0 and o3(a, b, c, p) >= 0
+def _in_positive_tet(p, a, b, c, d) -> int:
+    """Exactly, for a tetrahedron with orient3d(a, b, c, d) > 0: 1 if p is in its interior, 2 if on its
+    boundary, 0 if outside."""
+    s1 = o3(p, b, c, d)
+    if s1 < 0:
+        return 0
+    s2 = o3(a, p, c, d)
+    if s2 < 0:
+        return 0
+    s3 = o3(a, b, p, d)
+    if s3 < 0:
+        return 0
+    s4 = o3(a, b, c, p)
+    if s4 < 0:
+        return 0
+    return 1 if (s1 > 0 and s2 > 0 and s3 > 0 and s4 > 0) else 2
 
 
 @nb.njit(cache=True)
@@ -629,11 +647,16 @@ def _locate_one(P, T, tet_cell, lo, h, n, start, tets, corners, center, n_inner,
     j = _cell_index(p[1], lo[1], h, n)
     k = _cell_index(p[2], lo[2], h, n)
     c = (k * n + j) * n + i
+    # interior of a tetrahedron: no other holds p. On boundaries: the first free tetrahedron by index.
+    first = -1
     for m in range(start[c], start[c + 1]):
         t = tets[m]
-        if _in_positive_tet(p, P[T[t, 0]], P[T[t, 1]], P[T[t, 2]], P[T[t, 3]]):
+        w = _in_positive_tet(p, P[T[t, 0]], P[T[t, 1]], P[T[t, 2]], P[T[t, 3]])
+        if w == 1:
             return tet_cell[t]
-    return -1
+        if w == 2 and first < 0 and tet_cell[t] >= 0:
+            first = tet_cell[t]
+    return first
 
 
 @nb.njit(cache=True, parallel=True)

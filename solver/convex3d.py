@@ -402,7 +402,7 @@ class MeshSqueeze:
         timings["cages"] = time.perf_counter() - t0
         counts = {
             "tetrahedra": int(cx.n_tets_total),
-            "free_tetrahedra": int(len(cx.tets)),
+            "free_tetrahedra": int((cx.tet_cell >= 0).sum()),
             "cells": int(r),
             "interfaces": int(cx.n_interfaces),
             "pieces": int(n_pieces),
