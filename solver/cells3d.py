@@ -27,13 +27,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numba as nb
 import numpy as np
 
 from .errors import CagingError, MissingDependencyError
 from .mesh import Mesh
-from .predicates3d import o3, point_in_tetrahedron
+from .predicates3d import o3
 
 __all__ = ["CellComplex", "build_cells", "BOX_MARGIN", "MAX_CELL_FACES", "FRUSTUM_SCALE", "N_OUTER"]
 
@@ -140,7 +141,7 @@ class CellComplex:
 
     @classmethod
     def from_arrays(cls, prefix: str, a: dict[str, np.ndarray]) -> CellComplex:
-        kw = {}
+        kw: dict[str, Any] = {}
         for name in cls.__dataclass_fields__:
             v = a[prefix + name]
             if name == "half":
@@ -162,7 +163,9 @@ def _tetgen():
     try:
         import tetgen
     except ImportError:  # pragma: no cover - exercised only without the extra
-        raise MissingDependencyError("tetgen", "3d", "the convex cells of a 3D mesh (constrained tetrahedralisation)") from None
+        raise MissingDependencyError(
+            "tetgen", "3d", "the convex cells of a 3D mesh (constrained tetrahedralisation)"
+        ) from None
     return tetgen
 
 
@@ -311,7 +314,7 @@ def _flood(twin, is_obj, seeds, free):
 
 @nb.njit(cache=True)
 def _any_inner_side(P, tri, w):
-    for k in range(tri.shape[0]):
+    for k in range(tri.shape[0]):  # noqa: SIM110 (numba)
         if o3(P[tri[k, 0]], P[tri[k, 1]], P[tri[k, 2]], P[w[k]]) >= 0:
             return True
     return False
@@ -447,8 +450,8 @@ def _assemble(P, T, faces, twin, free, root, mesh: Mesh, center, half, n_total: 
         tri_g = faces[fid_s[starts[c] : starts[c + 1]]]
         cells.add(*_local(P, tri_g))
     cone_tris = []
-    for k in range(N_OUTER):
-        q = corners[_CUBE_FACES[k]]
+    for face in range(N_OUTER):
+        q = corners[_CUBE_FACES[face]]
         xyz = np.concatenate([q, center + FRUSTUM_SCALE * (q - center)])
         # 8 vertices: inner square 0..3, outer square 4..7; triangles (orientation irrelevant for distances)
         tri = np.array(
@@ -474,13 +477,13 @@ def _assemble(P, T, faces, twin, free, root, mesh: Mesh, center, half, n_total: 
         if_cells.append((int(pa[s]), int(pb[s])))
     # cone-cone: each cube edge is shared by two faces of the cube
     edge_faces: dict[tuple[int, int], list[int]] = {}
-    for k in range(N_OUTER):
-        f = _CUBE_FACES[k]
+    for kk in range(N_OUTER):
+        f = _CUBE_FACES[kk]
         for i in range(4):
-            a, b = int(f[i]), int(f[(i + 1) % 4])
-            edge_faces.setdefault((min(a, b), max(a, b)), []).append(k)
-    for (a, b), ks in sorted(edge_faces.items()):
-        qa, qb = corners[a], corners[b]
+            ea, eb = int(f[i]), int(f[(i + 1) % 4])
+            edge_faces.setdefault((min(ea, eb), max(ea, eb)), []).append(kk)
+    for (ea, eb), ks in sorted(edge_faces.items()):
+        qa, qb = corners[ea], corners[eb]
         xyz = np.array([qa, qb, center + FRUSTUM_SCALE * (qb - center), center + FRUSTUM_SCALE * (qa - center)])
         tri = np.array([[0, 1, 2], [0, 2, 3]], dtype=np.int64)
         ifs.add(xyz, tri, np.array([[0, 1], [1, 2], [2, 3], [0, 3], [0, 2]], dtype=np.int64))

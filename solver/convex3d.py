@@ -286,7 +286,7 @@ def _propagate_lazy(
                 dq = delta[q]
                 if dq <= eq or max(dp, max(ep, eq)) >= dq:
                     continue
-                if X == M or X == N:
+                if X == M or X == N:  # noqa: SIM109 (numba)
                     t = 0.0
                 else:
                     t = _cost(adj_if[k], X, ivptr, ixyz, itptr, itri, ieptr, iedge, cvptr, cxyz, ctptr, ctri,

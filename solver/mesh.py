@@ -192,7 +192,9 @@ def load_mesh(
             raise InvalidMeshError(f"the mesh JSON does not parse: {exc}") from None
         return mesh_from_json(obj, **limits)
     if ft not in MESH_FILE_TYPES:
-        raise InvalidMeshError(f"unknown mesh file type {file_type!r}: expected one of {', '.join(MESH_FILE_TYPES)}, json")
+        raise InvalidMeshError(
+            f"unknown mesh file type {file_type!r}: expected one of {', '.join(MESH_FILE_TYPES)}, json"
+        )
     V, F = _read_with_trimesh(data, ft)
     return make_mesh(V, F, finger_radius, **limits)
 
@@ -216,7 +218,8 @@ def _read_with_trimesh(data: bytes, ft: str) -> tuple[np.ndarray, np.ndarray]:
         if not parts:
             raise InvalidMeshError(f"the {ft.upper()} file holds no triangle mesh")
         base = np.cumsum([0] + [len(v) for v, _ in parts])
-        return np.concatenate([v for v, _ in parts]), np.concatenate([f + b for (_, f), b in zip(parts, base, strict=False)])
+        faces = np.concatenate([f + b for (_, f), b in zip(parts, base, strict=False)])
+        return np.concatenate([v for v, _ in parts]), faces
     if not isinstance(loaded, trimesh.Trimesh):
         raise InvalidMeshError(f"the {ft.upper()} file holds a {type(loaded).__name__}, not a triangle mesh")
     return np.asarray(loaded.vertices, dtype=np.float64), np.asarray(loaded.faces, dtype=np.int64)
@@ -231,7 +234,8 @@ def mesh_from_json(
     m = obj["mesh"]
     if "vertices" not in m or "faces" not in m:
         raise InvalidMeshError('the mesh needs "vertices" and "faces"')
-    return make_mesh(m["vertices"], m["faces"], obj.get("finger_radius", 0.0), max_faces=max_faces, max_vertices=max_vertices)
+    r = obj.get("finger_radius", 0.0)
+    return make_mesh(m["vertices"], m["faces"], r, max_faces=max_faces, max_vertices=max_vertices)
 
 
 # ------------------------------------------------------------------------------------------- validation
@@ -261,7 +265,7 @@ def make_mesh(
         raise InvalidMeshError("vertex coordinates must be finite (no NaN or inf)", vertex=int(np.argmax(bad)))
     if np.abs(V0).max() > 1e100:
         raise InvalidMeshError("vertex coordinates must be below 1e100 in magnitude (exact predicates)")
-    out_of_range = (F0 < 0) | (F0 >= len(V0))
+    out_of_range = (F0 < 0) | (len(V0) <= F0)
     if out_of_range.any():
         f = int(np.argmax(out_of_range.any(axis=1)))
         raise InvalidMeshError(f"face refers to a vertex index outside 0..{len(V0) - 1}", face=f)

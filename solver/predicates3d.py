@@ -131,7 +131,9 @@ def _segment_meets_triangle_2d(p, q, a, b, c, i, j) -> bool:
     if _point_in_triangle_2d(p, a, b, c, i, j) or _point_in_triangle_2d(q, a, b, c, i, j):
         return True
     return (
-        _segments_meet_2d(p, q, a, b, i, j) or _segments_meet_2d(p, q, b, c, i, j) or _segments_meet_2d(p, q, c, a, i, j)
+        _segments_meet_2d(p, q, a, b, i, j)
+        or _segments_meet_2d(p, q, b, c, i, j)
+        or _segments_meet_2d(p, q, c, a, i, j)
     )
 
 
@@ -285,16 +287,18 @@ def feature_distance(P, PT, PE, Q, QT, QE) -> float:
         for t in range(QT.shape[0]):
             a, b, c = QT[t, 0], QT[t, 1], QT[t, 2]
             d = point_triangle_sq(
-                P[i, 0], P[i, 1], P[i, 2], Q[a, 0], Q[a, 1], Q[a, 2], Q[b, 0], Q[b, 1], Q[b, 2], Q[c, 0], Q[c, 1], Q[c, 2]
-            )
+                P[i, 0], P[i, 1], P[i, 2], Q[a, 0], Q[a, 1], Q[a, 2], Q[b, 0], Q[b, 1], Q[b, 2],
+                Q[c, 0], Q[c, 1], Q[c, 2],
+            )  # fmt: skip
             if d < best:
                 best = d
     for i in range(Q.shape[0]):
         for t in range(PT.shape[0]):
             a, b, c = PT[t, 0], PT[t, 1], PT[t, 2]
             d = point_triangle_sq(
-                Q[i, 0], Q[i, 1], Q[i, 2], P[a, 0], P[a, 1], P[a, 2], P[b, 0], P[b, 1], P[b, 2], P[c, 0], P[c, 1], P[c, 2]
-            )
+                Q[i, 0], Q[i, 1], Q[i, 2], P[a, 0], P[a, 1], P[a, 2], P[b, 0], P[b, 1], P[b, 2],
+                P[c, 0], P[c, 1], P[c, 2],
+            )  # fmt: skip
             if d < best:
                 best = d
     for e in range(PE.shape[0]):
@@ -302,8 +306,9 @@ def feature_distance(P, PT, PE, Q, QT, QE) -> float:
         for f in range(QE.shape[0]):
             c, d_ = QE[f, 0], QE[f, 1]
             d = segment_segment_sq(
-                P[a, 0], P[a, 1], P[a, 2], P[b, 0], P[b, 1], P[b, 2], Q[c, 0], Q[c, 1], Q[c, 2], Q[d_, 0], Q[d_, 1], Q[d_, 2]
-            )
+                P[a, 0], P[a, 1], P[a, 2], P[b, 0], P[b, 1], P[b, 2], Q[c, 0], Q[c, 1], Q[c, 2],
+                Q[d_, 0], Q[d_, 1], Q[d_, 2],
+            )  # fmt: skip
             if d < best:
                 best = d
     return math.sqrt(best)
@@ -459,9 +464,9 @@ def hull_distance(P, Q, slack, out):
             break
         dup = False
         for t in range(k):
-            if WP[t, 0] == P[ip, 0] and WP[t, 1] == P[ip, 1] and WP[t, 2] == P[ip, 2]:
-                if WQ[t, 0] == Q[iq, 0] and WQ[t, 1] == Q[iq, 1] and WQ[t, 2] == Q[iq, 2]:
-                    dup = True
+            same_p = WP[t, 0] == P[ip, 0] and WP[t, 1] == P[ip, 1] and WP[t, 2] == P[ip, 2]
+            if same_p and WQ[t, 0] == Q[iq, 0] and WQ[t, 1] == Q[iq, 1] and WQ[t, 2] == Q[iq, 2]:
+                dup = True
         if dup:
             break
         WP[k] = P[ip]
@@ -511,7 +516,7 @@ def hull_distance(P, Q, slack, out):
     out[3], out[4], out[5] = ys[0], ys[1], ys[2]
     dx, dy, dz = ys[0] - xs[0], ys[1] - xs[1], ys[2] - xs[2]
     D = math.sqrt(dx * dx + dy * dy + dz * dz)
-    if D <= slack:
+    if slack >= D:
         return D
     ux, uy, uz = dx / D, dy / D, dz / D
     hx = xs[0] * ux + xs[1] * uy + xs[2] * uz

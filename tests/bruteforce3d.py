@@ -200,7 +200,8 @@ class BruteForce3D:
         n = len(self.nodes)
         self.n = n
         dims_a = np.array(dims)
-        moves = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1) if (i, j, k) != (0, 0, 0)])
+        steps = (-1, 0, 1)
+        moves = np.array([(i, j, k) for i in steps for j in steps for k in steps if (i, j, k) != (0, 0, 0)])
         nbr = np.full((n, len(moves)), -1, dtype=np.int64)
         for m, d in enumerate(moves):
             t = gi + d

@@ -126,10 +126,7 @@ def pocket_plate(
     Built from grid boxes so that coplanar neighbours share their vertices (a conforming, closed mesh).
     """
     h = (b - a) / 2 if not hole else (b - a) / 3
-    if hole:
-        xs = np.array([-b, -a, a, a + h, a + 2 * h, b])
-    else:
-        xs = np.array([-b, -a, a, b])
+    xs = np.array([-b, -a, a, a + h, a + 2 * h, b]) if hole else np.array([-b, -a, a, b])
     ys = xs.copy()
     zs = np.array([-T / 2, -t / 2, t / 2, T / 2])
     nx = len(xs) - 1

@@ -29,7 +29,7 @@ def test_every_cage_is_realised_next_to_its_grasp(two_bodies):
             assert np.linalg.norm(u - v) == pytest.approx(cages.separation[c], abs=1e-9)
             pieces = cages.pieces[cages.offsets[c] : cages.offsets[c + 1]]
             found = False
-            def near(p, c):
+            def near(p, c, cx=cx):
                 X = cx.cell_vertices(c)
                 return bool(np.all(p >= X.min(axis=0) - 1e-9) and np.all(p <= X.max(axis=0) + 1e-9))
 
@@ -101,7 +101,7 @@ def test_api_vocabulary_and_errors(two_bodies):
     row = q.to_records()[0]
     assert row["squeeze_caged"] and row["maximal_cage_id"] == 0 and row["d_minus"] is None
     with pytest.raises(UnsupportedError):
-        res.minimal_cages
+        _ = res.minimal_cages
     with pytest.raises(UnsupportedError):
         solver.analyze_mesh(pocket_plate(), minimal=True)
     for bad in (np.zeros((3, 2, 2)), [[np.nan, 0, 0]], "x"):
