@@ -192,3 +192,15 @@ def test_bad_files():
         solver.load_mesh(b"{", "json")
     with pytest.raises(InvalidMeshError):
         solver.load_mesh({"mesh": {"vertices": []}})
+
+
+def test_missing_extra_names_it(monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "trimesh", None)  # as if the [3d] extra were not installed
+    with pytest.raises(solver.MissingDependencyError) as info:
+        solver.load_mesh(b"solid x\nendsolid x\n", "stl")
+    assert info.value.extra == "3d" and "[3d]" in str(info.value)
+    monkeypatch.setitem(sys.modules, "tetgen", None)
+    with pytest.raises(solver.MissingDependencyError, match="tetgen"):
+        solver.analyze_mesh(pocket_plate())
