@@ -31,6 +31,8 @@ MESH_FORMAT_VERSION = 1
 MESH_ARTIFACT_KIND = "mesh3d"
 
 Progress = Callable[[float, str], None] | None
+#: Query coordinates beyond this magnitude are refused (orient3d's exactness needs products in range).
+MAX_COORDINATE = 1e100
 
 
 class MeshAnalysis:
@@ -154,9 +156,11 @@ def _points(p: Any) -> np.ndarray:
         P = P.reshape(1, -1)
     if P.ndim != 2 or P.shape[1] != 3:
         raise InvalidConfigurationError(f"points must have shape (N, 3), got {P.shape}")
-    bad = ~np.isfinite(P).all(axis=1)
+    bad = ~np.isfinite(P).all(axis=1) | (np.abs(P) > MAX_COORDINATE).any(axis=1)
     if bad.any():
-        raise InvalidConfigurationError("coordinates must be finite (no NaN or inf)", index=int(np.argmax(bad)))
+        raise InvalidConfigurationError(
+            f"coordinates must be finite and at most {MAX_COORDINATE:g} in magnitude", index=int(np.argmax(bad))
+        )
     return np.ascontiguousarray(P)
 
 
@@ -183,6 +187,11 @@ def _configurations(u: Any, v: Any) -> tuple[np.ndarray, np.ndarray]:
     bad = ~(np.isfinite(U).all(axis=1) & np.isfinite(V).all(axis=1))
     if bad.any():
         raise InvalidConfigurationError("coordinates must be finite (no NaN or inf)", index=int(np.argmax(bad)))
+    big = (np.abs(U) > MAX_COORDINATE).any(axis=1) | (np.abs(V) > MAX_COORDINATE).any(axis=1)
+    if big.any():
+        raise InvalidConfigurationError(
+            f"coordinates must be at most {MAX_COORDINATE:g} in magnitude (exact predicates)", index=int(np.argmax(big))
+        )
     return np.ascontiguousarray(U), np.ascontiguousarray(V)
 
 

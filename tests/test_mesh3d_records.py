@@ -104,7 +104,7 @@ def test_api_vocabulary_and_errors(two_bodies):
         _ = res.minimal_cages
     with pytest.raises(UnsupportedError):
         solver.analyze_mesh(pocket_plate(), minimal=True)
-    for bad in (np.zeros((3, 2, 2)), [[np.nan, 0, 0]], "x"):
+    for bad in (np.zeros((3, 2, 2)), [[np.nan, 0, 0]], "x", [[1e200, 0, 0]]):
         with pytest.raises(InvalidConfigurationError):
             res.query(bad) if not isinstance(bad, list) else res.query(bad, bad)
     assert res.counts["cells"] > 6 and res.counts["pieces"] == res.counts["cells"] * (res.counts["cells"] + 1) // 2
