@@ -16,6 +16,7 @@ from .errors import (
     LimitExceededError,
     MeshLimitExceededError,
     MissingDependencyError,
+    TetrahedralizationError,
     UnsupportedError,
 )
 from .geometry import DEFAULT_MAX_VERTICES, CagingObject, make_object
@@ -48,6 +49,7 @@ __all__ = [
     "MeshLimitExceededError",
     "MissingDependencyError",
     "UnsupportedError",
+    "TetrahedralizationError",
     # 3D meshes (loaded on first use: `import solver` does not import trimesh, tetgen or the 3D kernels)
     "Mesh",
     "make_mesh",
@@ -56,8 +58,10 @@ __all__ = [
     "analyze_mesh",
     "load_analysis",
     "MeshAnalysis",
-    "MeshCageTable",
     "MeshCagingRegion",
+    "check_tetrahedralization",
+    "render_gltf",
+    "mesh_file",
     "MESH_FORMAT_VERSION",
     "MESH_FILE_TYPES",
     "DEFAULT_MAX_FACES",
@@ -76,8 +80,10 @@ _LAZY = {
     "load_analysis": "solver.analysis3d",
     "MeshAnalysis": "solver.analysis3d",
     "MESH_FORMAT_VERSION": "solver.analysis3d",
-    "MeshCageTable": "solver.convex3d",
     "MeshCagingRegion": "solver.region3d",
+    "check_tetrahedralization": "solver.cells3d",
+    "render_gltf": "solver.scene3d",
+    "mesh_file": "solver.scene3d",
 }
 
 

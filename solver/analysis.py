@@ -9,19 +9,24 @@ model's look-ups, each O(log n)-like per configuration (bucket grids, never a sc
 from __future__ import annotations
 
 import math
+import os
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, fields
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from . import artifact
 from .cages import CageTable
-from .errors import ArtifactError, InvalidConfigurationError
+from .errors import ArtifactError, InvalidConfigurationError, UnsupportedError
 from .geometry import DEFAULT_MAX_VERTICES, CagingObject, make_object
 from .models import SQUEEZE_METHODS, STRETCH_METHOD, CageModel, model_class
 from .predicates import EdgeGrid, build_edge_grid, strictly_inside
+
+if TYPE_CHECKING:
+    from .analysis3d import MeshAnalysis
 
 __all__ = ["Analysis", "QueryResult", "analyze", "FORMAT_VERSION", "METHODS"]
 
@@ -101,6 +106,11 @@ class Analysis:
     @property
     def counts(self) -> dict[str, int]:
         return {"maximal_cages": len(self.maximal_cages), "minimal_cages": len(self.minimal_cages)}
+
+    @property
+    def dim(self) -> int:
+        """The dimension of configurations' points: 2 (3 for a :class:`solver.MeshAnalysis`)."""
+        return 2
 
     @property
     def n_vertices(self) -> int:
@@ -197,27 +207,61 @@ def _configurations(u: Any, v: Any) -> tuple[np.ndarray, np.ndarray]:
     return np.ascontiguousarray(U), np.ascontiguousarray(V)
 
 
+def _is_mesh(x: Any) -> bool:
+    """A 3D object: a :class:`solver.Mesh`, the JSON form ``{"mesh": ...}``, or the path of a mesh file."""
+    mesh_module = sys.modules.get("solver.mesh")  # never imported: nothing can be a Mesh yet
+    if mesh_module is not None and isinstance(x, mesh_module.Mesh):
+        return True
+    if isinstance(x, dict):
+        return "mesh" in x
+    if isinstance(x, str | os.PathLike):
+        from .mesh import MESH_FILE_TYPES
+
+        return os.path.splitext(os.fspath(x))[1].lstrip(".").lower() in MESH_FILE_TYPES
+    return False
+
+
 def analyze(
     polygons: Any,
     finger_radius: float = 0.0,
     *,
     method: str = "convex",
     maximal: bool = True,
-    minimal: bool = True,
-    max_vertices: int = DEFAULT_MAX_VERTICES,
+    minimal: bool | None = None,
+    max_vertices: int | None = None,
+    max_faces: int | None = None,
     progress: Progress = None,
-) -> Analysis:
+) -> Analysis | MeshAnalysis:
     """Compute every maximal cage (unless ``maximal=False``) and minimal cage (unless ``minimal=False``).
 
     ``method`` chooses the squeeze algorithm: ``"convex"`` (convex-cell pairs, Ch. VII, the default) or
     ``"edges"`` (edge pairs, Ch. IV–V); both give the same d⁺. ``progress(fraction, stage)`` is called as
-    the work proceeds.
+    the work proceeds. ``max_vertices`` defaults to :data:`solver.DEFAULT_MAX_VERTICES`.
+
+    A 3D object — a :class:`solver.Mesh`, ``{"mesh": {"vertices", "faces"}, "finger_radius"}`` or the path of
+    an STL, OBJ, PLY, glTF/GLB file — is analysed by :func:`solver.analyze_mesh` (convex cells) and gives a
+    :class:`solver.MeshAnalysis`: maximal cages only, so ``minimal`` (by default: every problem the object
+    has) must not be True for it (:class:`~solver.errors.UnsupportedError`); ``max_faces`` and
+    ``max_vertices`` default to the mesh limits.
     """
+    if _is_mesh(polygons):
+        from .analysis3d import analyze_mesh
+        from .mesh import DEFAULT_MAX_FACES, DEFAULT_MAX_MESH_VERTICES
+
+        if method != "convex":
+            raise UnsupportedError(f"meshes are analysed by convex cells only (method 'convex'), not {method!r}")
+        return analyze_mesh(
+            polygons, finger_radius, maximal=maximal, minimal=bool(minimal), progress=progress,
+            max_faces=DEFAULT_MAX_FACES if max_faces is None else max_faces,
+            max_vertices=DEFAULT_MAX_MESH_VERTICES if max_vertices is None else max_vertices,
+        )  # fmt: skip
     if method not in METHODS:
         raise ValueError(f"method must be one of {sorted(METHODS)}, got {method!r}")
+    minimal = True if minimal is None else minimal
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
-    obj = make_object(polygons, finger_radius, max_vertices=max_vertices)
+    limit = DEFAULT_MAX_VERTICES if max_vertices is None else max_vertices
+    obj = make_object(polygons, finger_radius, max_vertices=limit)
     grid = build_edge_grid(obj.vertices, obj.nxt, obj.prv, obj.tol)
     timings["prepare"] = time.perf_counter() - t0
 

@@ -19,14 +19,16 @@ import numpy as np
 
 from . import artifact
 from .analysis import QueryResult
-from .convex3d import MeshCageTable, MeshSqueeze
+from .cages import CageTable
+from .convex3d import MeshSqueeze
 from .errors import ArtifactError, InvalidConfigurationError, UnsupportedError
 from .mesh import DEFAULT_MAX_FACES, DEFAULT_MAX_MESH_VERTICES, Mesh, load_mesh, make_mesh
 
 __all__ = ["MeshAnalysis", "analyze_mesh", "MESH_FORMAT_VERSION", "MESH_ARTIFACT_KIND"]
 
 #: Bump whenever 3D artifacts or answers change (part of the service's content hash of a mesh).
-MESH_FORMAT_VERSION = 1
+#: 2: the cage table is a :class:`solver.cages.CageTable` (canonical grasps, ranking with tie ranks).
+MESH_FORMAT_VERSION = 2
 #: The ``kind`` tag in the artifact header of a 3D analysis (2D artifacts have none).
 MESH_ARTIFACT_KIND = "mesh3d"
 
@@ -50,13 +52,32 @@ class MeshAnalysis:
         return self.mesh.finger_radius
 
     @property
-    def maximal_cages(self) -> MeshCageTable:
-        """The cage table (columns, strongest first); ``len()`` is the number of cages."""
+    def maximal_cages(self) -> CageTable:
+        """The maximal cages (a :class:`~solver.cages.CageTable` with D = 3), strongest first."""
         return self.squeeze.cages
 
     @property
-    def minimal_cages(self) -> MeshCageTable:
-        raise UnsupportedError("minimal (stretch) cages are not implemented for 3D meshes")
+    def minimal_cages(self) -> CageTable:
+        """Not computed for meshes: raises :class:`~solver.errors.UnsupportedError` (an empty table would say
+        that the mesh has no minimal cages, which nobody has computed)."""
+        raise UnsupportedError("minimal (stretch) cages are not computed for 3D meshes")
+
+    @property
+    def dim(self) -> int:
+        """The dimension of configurations' points: 3."""
+        return 3
+
+    @property
+    def n_vertices(self) -> int:
+        return self.mesh.n_vertices
+
+    @property
+    def n_faces(self) -> int:
+        return self.mesh.n_faces
+
+    @property
+    def n_bodies(self) -> int:
+        return self.mesh.n_bodies
 
     @property
     def counts(self) -> dict[str, int]:
@@ -214,7 +235,7 @@ def analyze_mesh(
     (stretch cages are not implemented in 3D); ``maximal=False`` too (there would be nothing to compute).
     """
     if minimal:
-        raise UnsupportedError("minimal (stretch) cages are not implemented for 3D meshes")
+        raise UnsupportedError("minimal (stretch) cages are not computed for 3D meshes")
     if not maximal:
         raise UnsupportedError("a 3D analysis computes maximal cages; maximal=False leaves nothing to do")
     timings: dict[str, float] = {}

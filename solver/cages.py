@@ -37,6 +37,7 @@ __all__ = [
     "ragged_take",
     "canonical_grasps",
     "offer_grasp",
+    "offer_grasp3",
 ]
 
 Kind = Literal["maximal", "minimal"]
@@ -493,6 +494,27 @@ def offer_grasp(out, k, ux, uy, vx, vy, tol):  # pragma: no cover - numba
         ux, uy, vx, vy = vx, vy, ux, uy
     if out[k, 4] == 0.0 or _before(ux, uy, vx, vy, out[k, 0], out[k, 1], out[k, 2], out[k, 3], tol):
         out[k, 0], out[k, 1], out[k, 2], out[k, 3], out[k, 4] = ux, uy, vx, vy, 1.0
+
+
+@nb.njit(cache=True)
+def _before6(a, b, tol):  # pragma: no cover - numba
+    """a < b lexicographically (sequences of equal length), coordinates within tol equal."""
+    for i in range(len(a)):
+        if abs(a[i] - b[i]) > tol:
+            return a[i] < b[i]
+    return False
+
+
+@nb.njit(cache=True)
+def offer_grasp3(out, k, ux, uy, uz, vx, vy, vz, tol):  # pragma: no cover - numba
+    """:func:`offer_grasp` for grasps in space: rows of ``out`` are (k, 7) = (u, v, kept flag); the fingers are
+    ordered (u before v), and the candidate replaces the row's grasp if it is lexicographically less."""
+    if _before6((vx, vy, vz), (ux, uy, uz), tol):
+        ux, uy, uz, vx, vy, vz = vx, vy, vz, ux, uy, uz
+    cand = (ux, uy, uz, vx, vy, vz)
+    kept = (out[k, 0], out[k, 1], out[k, 2], out[k, 3], out[k, 4], out[k, 5])
+    if out[k, 6] == 0.0 or _before6(cand, kept, tol):
+        out[k, 0], out[k, 1], out[k, 2], out[k, 3], out[k, 4], out[k, 5], out[k, 6] = ux, uy, uz, vx, vy, vz, 1.0
 
 
 def canonical_grasps(

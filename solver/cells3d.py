@@ -32,11 +32,21 @@ from typing import Any
 import numba as nb
 import numpy as np
 
-from .errors import CagingError, MissingDependencyError
+from .errors import MissingDependencyError, TetrahedralizationError
 from .mesh import Mesh
 from .predicates3d import o3
 
-__all__ = ["CellComplex", "build_cells", "BOX_MARGIN", "MAX_CELL_FACES", "FRUSTUM_SCALE", "N_OUTER"]
+__all__ = [
+    "CellComplex",
+    "Tetrahedralization",
+    "tetrahedralize",
+    "check_tetrahedralization",
+    "build_cells",
+    "BOX_MARGIN",
+    "MAX_CELL_FACES",
+    "FRUSTUM_SCALE",
+    "N_OUTER",
+]
 
 BOX_MARGIN = 0.25
 MAX_CELL_FACES = 48
@@ -169,8 +179,26 @@ def _tetgen():
     return tetgen
 
 
-def build_cells(mesh: Mesh, max_cell_faces: int = MAX_CELL_FACES) -> tuple[CellComplex, dict[str, float]]:
-    """Tetrahedralise, merge into convex cells, add the six cones; returns the complex and stage timings."""
+@dataclass(frozen=True, eq=False)
+class Tetrahedralization:
+    """Stage 1 of :func:`build_cells`, checked exactly: the tetrahedra of the cube (``orient3d`` > 0), their
+    outward faces (4 per tetrahedron), each face's opposite vertex and twin, and which tetrahedra are free."""
+
+    points: np.ndarray
+    tets: np.ndarray
+    faces: np.ndarray
+    opposite: np.ndarray
+    twin: np.ndarray
+    free: np.ndarray
+    center: np.ndarray
+    half: float
+    timings: dict[str, float]
+
+
+def tetrahedralize(mesh: Mesh) -> Tetrahedralization:
+    """TetGen's constrained tetrahedralisation of the cube around ``mesh`` minus the mesh, with its exact checks
+    (see the module doc). Raises :class:`~solver.errors.TetrahedralizationError` when TetGen fails or its output
+    does not pass them; it takes a fraction of a second, so uploads run it to refuse such a mesh at once."""
     import time
 
     timings: dict[str, float] = {}
@@ -189,22 +217,38 @@ def build_cells(mesh: Mesh, max_cell_faces: int = MAX_CELL_FACES) -> tuple[CellC
             plc=True, nobisect=True, nomergefacet=True, quality=False, zeroindex=True, quiet=True
         )[:2]
     except Exception as exc:  # TetGen reports failures as RuntimeError
-        raise CagingError(f"the constrained tetrahedralisation failed: {exc}") from None
+        raise TetrahedralizationError(f"TetGen: {exc}") from None
     P = np.ascontiguousarray(nodes, dtype=np.float64)
     T = np.ascontiguousarray(elem, dtype=np.int64)
     if len(P) < len(P_in) or not np.array_equal(P[: len(P_in)], P_in):
-        raise CagingError("the tetrahedralisation moved or dropped input vertices")
+        raise TetrahedralizationError("TetGen moved or dropped input vertices")
     timings["tetrahedralize"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     T = _orient_positive(P, T)
     faces, opp, twin = _tet_faces(T)
     free = _classify(P, T, faces, opp, twin, mesh, n, center, half)
     timings["classify"] = time.perf_counter() - t0
+    return Tetrahedralization(P, T, faces, opp, twin, free, center, half, timings)
+
+
+def check_tetrahedralization(mesh: Mesh) -> None:
+    """Run the first stage of a 3D analysis (:func:`tetrahedralize`) and discard it: raises
+    :class:`~solver.errors.TetrahedralizationError` for a mesh whose analysis would fail there."""
+    tetrahedralize(mesh)
+
+
+def build_cells(mesh: Mesh, max_cell_faces: int = MAX_CELL_FACES) -> tuple[CellComplex, dict[str, float]]:
+    """Tetrahedralise, merge into convex cells, add the six cones; returns the complex and stage timings."""
+    import time
+
+    tz = tetrahedralize(mesh)
+    timings = dict(tz.timings)
+    P, T, faces, twin, free = tz.points, tz.tets, tz.faces, tz.twin, tz.free
     t0 = time.perf_counter()
     cell_of_tet = _merge(P, T, faces, twin, free, max_cell_faces)
     timings["merge"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    cx = _assemble(P, T, faces, twin, free, cell_of_tet, mesh, center, half, len(T))
+    cx = _assemble(P, T, faces, twin, free, cell_of_tet, mesh, tz.center, tz.half, len(T))
     timings["cells"] = time.perf_counter() - t0
     return cx, timings
 
@@ -227,7 +271,7 @@ def _orient_positive(P: np.ndarray, T: np.ndarray) -> np.ndarray:
     T = T.copy()
     bad = _orient_kernel(P, T)
     if bad >= 0:
-        raise CagingError(f"the tetrahedralisation has a flat tetrahedron ({bad})")
+        raise TetrahedralizationError(f"the tetrahedralisation has a flat tetrahedron ({bad})")
     return T
 
 
@@ -246,7 +290,7 @@ def _tet_faces(T: np.ndarray):
     twin = np.full(len(faces), -1, dtype=np.int64)
     i = np.flatnonzero(same)
     if len(i) and np.any(np.diff(i) == 1):
-        raise CagingError("the tetrahedralisation has a face shared by more than two tetrahedra")
+        raise TetrahedralizationError("the tetrahedralisation has a face shared by more than two tetrahedra")
     twin[order[i]] = order[i + 1]
     twin[order[i + 1]] = order[i]
     return faces, opp, twin
@@ -268,23 +312,26 @@ def _classify(P, T, faces, opp, twin, mesh: Mesh, n: int, center, half) -> np.nd
     for a in range(3):
         on |= np.all(Pf[:, :, a] == lo[a], axis=1) | np.all(Pf[:, :, a] == hi[a], axis=1)
     if not on.all() or is_obj[outer].any():
-        raise CagingError("the tetrahedralisation's outer faces do not lie on the bounding cube")
+        raise TetrahedralizationError("the tetrahedralisation's outer faces do not lie on the bounding cube")
     # every mesh face must be an interior face of the complex
     obj_faces = np.flatnonzero(is_obj)
     if len(obj_faces) != 2 * mesh.n_faces:
-        raise CagingError("the tetrahedralisation did not keep every mesh face")
+        kept, count = np.unique(fk[obj_faces], return_counts=True)
+        lost = np.flatnonzero(~np.isin(mk, kept[count == 2]))
+        face = int(mesh.input_face[lost[0]]) if len(lost) else None
+        raise TetrahedralizationError("TetGen did not keep the mesh face as a face of two tetrahedra", face=face)
     nt = len(T)
     free = np.zeros(nt, dtype=bool)
     _flood(twin, is_obj, outer // 4, free)
     # the free tetrahedron of every mesh face lies on its outer side (faces are CCW seen from outside)
     fi = obj_faces[free[obj_faces // 4]]
     if len(fi) != mesh.n_faces:
-        raise CagingError("a mesh face has free space on both sides or on neither (inconsistent complex)")
+        raise TetrahedralizationError("a mesh face has free space on both sides or on neither (inconsistent complex)")
     mf = mesh.faces
     pos = np.searchsorted(mk[np.argsort(mk)], fk[fi])
     which = np.argsort(mk)[pos]
     if _any_inner_side(P, mf[which], opp[fi]):
-        raise CagingError("free space lies on the inner side of a mesh face (inconsistent orientation)")
+        raise TetrahedralizationError("free space lies on the inner side of a mesh face (inconsistent orientation)")
     return free
 
 

@@ -16,124 +16,36 @@ The piece graph is never built: with r cells it has ~r²/2 pieces and (interface
   without computing anything (lazy evaluation; ``stats`` counts the exact costs).
 
 A piece cages when its least separation is below δ by more than the mesh tolerance; pieces with one
-disjoint-set root form one cage. Cages are stored as columns (:class:`MeshCageTable`), strongest first.
+disjoint-set root form one cage (:func:`solver.cages.form_cages`). Each cage's grasp is canonical: among the
+closest pairs of its member pieces within the tolerance of its least separation, the lexicographically least
+(fingers ordered), found from every vertex–triangle and edge–edge closest pair of the two cells — where the
+least separation is reached along a family (parallel faces or edges) the least end of it, whatever the face
+and vertex order. The cages are a :class:`solver.cages.CageTable` with D = 3, ranked as in 2D.
+
+The propagation's priority queue is numba's ``heapq`` on (δ, piece) pairs with lazy deletion (an improved
+piece is pushed again; stale entries are skipped when popped); its disjoint set is the one of
+:mod:`solver.mesh`. Nothing here depends on :mod:`solver.propagate`.
 """
 
 from __future__ import annotations
 
+import heapq
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numba as nb
 import numpy as np
 
+from .cages import CageGroups, CageTable, Kind, canonical_grasps, form_cages, offer_grasp3
 from .cells3d import CellComplex, _locate_one, build_cells
-from .mesh import Mesh
-from .predicates3d import feature_distance, hull_distance
-from .propagate import _find, _flatten, _sift_down, _sift_up
+from .mesh import Mesh, _root
+from .predicates3d import closest_on_segments, closest_on_triangle, feature_distance, hull_distance
 
-__all__ = ["MeshSqueeze", "MeshCageTable", "piece_index"]
+__all__ = ["MeshSqueeze", "piece_index", "piece_pairs"]
 
 Progress = Callable[[float, str], None] | None
-
-
-# ------------------------------------------------------------------------------------------- cage table
-@dataclass(frozen=True, eq=False)
-class MeshCageTable:
-    """Maximal cages as columns, strongest first (largest margin = d⁺ − grasp separation, then d⁺).
-
-    Row ``i`` is cage id ``i``: ``critical[i]`` its d⁺, ``u[i]``, ``v[i]`` (ℝ³) and ``separation[i]`` its grasp
-    (the least-separation configuration of the cage), ``margin[i]``, and its member pieces (pairs of cell ids)
-    ``pieces[offsets[i]:offsets[i + 1]]``. The column layout of :class:`solver.cages.CageTable` (D = 3).
-    """
-
-    critical: np.ndarray
-    u: np.ndarray
-    v: np.ndarray
-    separation: np.ndarray
-    margin: np.ndarray
-    offsets: np.ndarray
-    pieces: np.ndarray
-
-    def __len__(self) -> int:
-        return int(self.critical.shape[0])
-
-    @property
-    def d_plus(self) -> np.ndarray:
-        return self.critical
-
-    def to_records(self, start: int = 0, stop: int | None = None) -> list[dict[str, Any]]:
-        """JSON-ready rows ``start:stop`` (the product's vocabulary): cage_id, d_plus, margin, grasp, pieces."""
-        stop = len(self) if stop is None else min(stop, len(self))
-        rows = []
-        for i in range(max(0, start), stop):
-            rows.append(
-                {
-                    "cage_id": i,
-                    "d_plus": float(self.critical[i]),
-                    "margin": float(self.margin[i]),
-                    "grasp": {
-                        "u": self.u[i].tolist(),
-                        "v": self.v[i].tolist(),
-                        "separation": float(self.separation[i]),
-                    },
-                    "pieces": self.pieces[self.offsets[i] : self.offsets[i + 1]].tolist(),
-                }
-            )
-        return rows
-
-    def arrays(self, prefix: str) -> dict[str, np.ndarray]:
-        return {prefix + k: getattr(self, k) for k in self.__dataclass_fields__}
-
-    @classmethod
-    def from_arrays(cls, prefix: str, a: dict[str, np.ndarray]) -> MeshCageTable:
-        return cls(**{k: a[prefix + k] for k in cls.__dataclass_fields__})
-
-
-def _cage_table(
-    delta: np.ndarray, root: np.ndarray, ext: np.ndarray, r: int, tol: float, grasp: Callable
-) -> tuple[np.ndarray, MeshCageTable]:
-    """Group caging pieces by their disjoint-set root into a :class:`MeshCageTable` (strongest first) and the
-    per-piece cage id (int32, -1 = none). ``grasp(I, J)`` gives closest points (k, 6) and distances of cells."""
-    caging = np.isfinite(delta) & (ext < delta - tol)
-    members = np.flatnonzero(caging)
-    cage_of = np.full(len(delta), -1, dtype=np.int32)
-    if len(members) == 0:
-        z3 = np.zeros((0, 3))
-        empty = MeshCageTable(np.zeros(0), z3, z3.copy(), np.zeros(0), np.zeros(0), np.zeros(1, np.int64),
-                              np.zeros((0, 2), np.int64))  # fmt: skip
-        return cage_of, empty
-    order = np.lexsort((members, ext[members], root[members]))
-    members = members[order]
-    rt = root[members]
-    first = np.flatnonzero(np.r_[True, rt[1:] != rt[:-1]])
-    bounds = np.r_[first, len(members)]
-    best = members[first]
-    crit = delta[best]
-    sep = ext[best]
-    margin = crit - sep
-    bi, bj = piece_pairs(best, r)
-    pts, _ = grasp(bi, bj)
-    rank = np.lexsort((pts[:, 2], pts[:, 1], pts[:, 0], np.round(sep, 9), np.round(-crit, 9), np.round(-margin, 9)))
-    cid = np.empty(len(rank), dtype=np.int64)
-    cid[rank] = np.arange(len(rank))
-    sizes = np.diff(bounds)
-    cage_of[members] = np.repeat(cid, sizes).astype(np.int32)
-    # member pieces in cage order
-    grp_of_member = np.repeat(np.arange(len(first)), sizes)
-    morder = np.lexsort((members, cid[grp_of_member]))
-    mi, mj = piece_pairs(members[morder], r)
-    offsets = np.zeros(len(rank) + 1, dtype=np.int64)
-    np.cumsum(sizes[rank], out=offsets[1:])
-    table = MeshCageTable(
-        critical=crit[rank], u=np.ascontiguousarray(pts[rank, :3]), v=np.ascontiguousarray(pts[rank, 3:]),
-        separation=sep[rank], margin=margin[rank], offsets=offsets,
-        pieces=np.stack([mi, mj], axis=1).astype(np.int64),
-    )  # fmt: skip
-    return cage_of, table
 
 
 # ------------------------------------------------------------------------------------------ piece indexing
@@ -208,21 +120,6 @@ def _all_ext(cvptr, cxyz, ctptr, ctri, ceptr, cedge, slack, ext, fallbacks):
         fallbacks[i] = stats[1]
 
 
-@nb.njit(cache=True, parallel=True)
-def _grasps(I, J, cvptr, cxyz, ctptr, ctri, ceptr, cedge, slack, pts, dist):
-    for k in nb.prange(I.shape[0]):
-        out = np.empty(6)
-        stats = np.zeros(2, dtype=np.int64)
-        i, j = I[k], J[k]
-        dist[k] = _set_distance(
-            cxyz[cvptr[i] : cvptr[i + 1]], ctri[ctptr[i] : ctptr[i + 1]], cedge[ceptr[i] : ceptr[i + 1]],
-            cxyz[cvptr[j] : cvptr[j + 1]], ctri[ctptr[j] : ctptr[j + 1]], cedge[ceptr[j] : ceptr[j + 1]],
-            slack, out, stats,
-        )  # fmt: skip
-        for t in range(6):
-            pts[k, t] = out[t]
-
-
 # ------------------------------------------------------------------------------------------ propagation
 @nb.njit(cache=True)
 def _cost(s, c, ivptr, ixyz, itptr, itri, ieptr, iedge, cvptr, cxyz, ctptr, ctri, ceptr, cedge, slack, out, stats):
@@ -241,26 +138,16 @@ def _propagate_lazy(
 ):  # fmt: skip
     """Min–max Dijkstra over the implicit piece graph with lazily costed transitions (see the module doc)."""
     n = delta.shape[0]
-    heap = np.empty(n, dtype=np.int64)
-    pos = np.full(n, -1, dtype=np.int64)  # -1: never queued, -2: done
+    done = np.zeros(n, dtype=np.bool_)
     out = np.empty(6)
-    size = 0
+    heap = [(0.0, _tri(i, i, r)) for i in range(r)]  # already a heap: equal keys, increasing pieces
     for i in range(r):
-        p = _tri(i, i, r)
-        delta[p] = 0.0
-        heap[size] = p
-        pos[p] = size
-        size += 1
-        _sift_up(heap, pos, delta, size - 1)
-    while size > 0:
-        p = heap[0]
-        size -= 1
-        if size > 0:
-            heap[0] = heap[size]
-            pos[heap[0]] = 0
-            _sift_down(heap, pos, delta, 0, size)
-        pos[p] = -2
-        dp = delta[p]
+        delta[_tri(i, i, r)] = 0.0
+    while len(heap) > 0:
+        dp, p = heapq.heappop(heap)
+        if done[p] or dp > delta[p]:
+            continue  # a stale entry of a piece improved or settled since
+        done[p] = True
         ep = ext[p]
         A, C = _decode(p, r)
         for side in range(2):
@@ -272,14 +159,14 @@ def _propagate_lazy(
                 N = adj_nb[k]
                 q = _tri(N, X, r)
                 eq = ext[q]
-                if pos[q] == -2:
+                if done[q]:
                     # caging sets merge through a transition cheaper than their common δ by more than tol
                     if delta[q] == dp and max(ep, eq) < dp - tol:
                         t = _cost(adj_if[k], X, ivptr, ixyz, itptr, itri, ieptr, iedge, cvptr, cxyz, ctptr, ctri,
                                   ceptr, cedge, slack, out, stats)  # fmt: skip
                         if t < dp - tol:
-                            rp = _find(parent, p)
-                            rq = _find(parent, q)
+                            rp = _root(parent, p)
+                            rq = _root(parent, q)
                             if rp != rq:
                                 parent[max(rp, rq)] = min(rp, rq)
                     continue
@@ -294,13 +181,64 @@ def _propagate_lazy(
                 v = max(dp, t)
                 if v < dq:
                     delta[q] = v
-                    if pos[q] == -1:
-                        heap[size] = q
-                        pos[q] = size
-                        size += 1
-                        _sift_up(heap, pos, delta, size - 1)
-                    else:
-                        _sift_up(heap, pos, delta, pos[q])
+                    heapq.heappush(heap, (v, q))
+    for i in range(n):
+        parent[i] = _root(parent, i)
+
+
+# ------------------------------------------------------------------------------------------ canonical grasps
+@nb.njit(cache=True, parallel=True)
+def _least_pairs(I, J, thr, cvptr, cxyz, ctptr, ctri, ceptr, cedge, tol, out):
+    """Per piece (cells I[k], J[k]): the least closest-pair candidate within thr[k] (rows of ``out``, zeroed):
+    every vertex of one cell with its closest point on each boundary triangle of the other, and the closest
+    points of every edge pair (see ``offer_grasp3``). The vertices of the set of closest pairs of two convex
+    cells are among them (a vertex of either in the other's face, or two edges crossing), so its least pair is."""
+    for k in nb.prange(I.shape[0]):
+        t2 = thr[k] * thr[k]
+        for side in range(2):
+            a = I[k] if side == 0 else J[k]
+            b = J[k] if side == 0 else I[k]
+            P = cxyz[cvptr[a] : cvptr[a + 1]]
+            Q = cxyz[cvptr[b] : cvptr[b + 1]]
+            QT = ctri[ctptr[b] : ctptr[b + 1]]
+            for i in range(P.shape[0]):
+                px, py, pz = P[i, 0], P[i, 1], P[i, 2]
+                for t in range(QT.shape[0]):
+                    x, y, z = QT[t, 0], QT[t, 1], QT[t, 2]
+                    qx, qy, qz = closest_on_triangle(
+                        px, py, pz, Q[x, 0], Q[x, 1], Q[x, 2], Q[y, 0], Q[y, 1], Q[y, 2], Q[z, 0], Q[z, 1], Q[z, 2]
+                    )
+                    if (qx - px) ** 2 + (qy - py) ** 2 + (qz - pz) ** 2 <= t2:
+                        offer_grasp3(out, k, px, py, pz, qx, qy, qz, tol)
+        P = cxyz[cvptr[I[k]] : cvptr[I[k] + 1]]
+        Q = cxyz[cvptr[J[k]] : cvptr[J[k] + 1]]
+        PE = cedge[ceptr[I[k]] : ceptr[I[k] + 1]]
+        QE = cedge[ceptr[J[k]] : ceptr[J[k] + 1]]
+        for e in range(PE.shape[0]):
+            a0, a1 = P[PE[e, 0]], P[PE[e, 1]]
+            for f in range(QE.shape[0]):
+                b0, b1 = Q[QE[f, 0]], Q[QE[f, 1]]
+                s, t = closest_on_segments(a0[0], a0[1], a0[2], a1[0], a1[1], a1[2], b0[0], b0[1], b0[2], b1[0],
+                                           b1[1], b1[2])  # fmt: skip
+                ux, uy, uz = a0[0] + s * (a1[0] - a0[0]), a0[1] + s * (a1[1] - a0[1]), a0[2] + s * (a1[2] - a0[2])
+                vx, vy, vz = b0[0] + t * (b1[0] - b0[0]), b0[1] + t * (b1[1] - b0[1]), b0[2] + t * (b1[2] - b0[2])
+                if (ux - vx) ** 2 + (uy - vy) ** 2 + (uz - vz) ** 2 <= t2:
+                    offer_grasp3(out, k, ux, uy, uz, vx, vy, vz, tol)
+
+
+def _canonical_grasps(
+    cx: CellComplex, groups: CageGroups, ext: np.ndarray, tol: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The canonical grasp of each cage (see the module doc): (u, v), each (g, 3)."""
+    group, pieces = groups.near_best(ext, tol)
+    I, J = piece_pairs(pieces, cx.n_cells)
+    out = np.zeros((len(pieces), 7))
+    if len(pieces):
+        thr = ext[groups.best][group] + tol
+        _least_pairs(I, J, thr, cx.cell_vptr, cx.cell_xyz, cx.cell_tptr, cx.cell_tri, cx.cell_eptr, cx.cell_edge,
+                     tol, out)  # fmt: skip
+    found = out[:, 6] > 0
+    return canonical_grasps(group[found], out[found, :3], out[found, 3:6], len(groups), tol)
 
 
 # --------------------------------------------------------------------------------------------- queries
@@ -338,13 +276,15 @@ class MeshSqueeze:
     """The convex-cell piece graph of a mesh, propagated: δ per cell pair and the maximal cages."""
 
     method = "convex3d"
+    kind: ClassVar[Kind] = "maximal"
+    prefix: ClassVar[str] = "m3_"
 
     def __init__(
         self,
         cells: CellComplex,
         delta: np.ndarray,
         cage_of: np.ndarray,
-        cages: MeshCageTable,
+        cages: CageTable,
         tol: float,
         timings: dict[str, float] | None = None,
         counts: dict[str, int] | None = None,
@@ -385,20 +325,15 @@ class MeshSqueeze:
         ifs = (cx.if_vptr, cx.if_xyz, cx.if_tptr, cx.if_tri, cx.if_eptr, cx.if_edge)
         _propagate_lazy(r, ext, cx.adj_ptr, cx.adj_if, cx.adj_nb, *ifs, *geo, mesh.slack, mesh.tol, delta, parent,
                         stats)  # fmt: skip
-        _flatten(parent)
         timings["propagation"] = time.perf_counter() - t0
         if progress:
             progress(0.9, "propagation")
         t0 = time.perf_counter()
-
-        def grasp(I: np.ndarray, J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            pts = np.empty((len(I), 6))
-            dist = np.empty(len(I))
-            if len(I):
-                _grasps(I, J, *geo, mesh.slack, pts, dist)
-            return pts, dist
-
-        cage_of, table = _cage_table(delta, parent, ext, r, mesh.tol, grasp)
+        groups = form_cages(delta, parent, ext, squeeze=True, tol=mesh.tol)
+        u, v = _canonical_grasps(cx, groups, ext, mesh.tol)
+        I, J = piece_pairs(groups.members, r)
+        table, cage_of = groups.table(u, v, ext[groups.best], np.stack([I, J], axis=1), r, mesh.tol)
+        cage_of = cage_of.astype(np.int32)
         timings["cages"] = time.perf_counter() - t0
         counts = {
             "tetrahedra": int(cx.n_tets_total),
@@ -442,11 +377,11 @@ class MeshSqueeze:
         out = self.cells.arrays("m3_cells_")
         out["m3_delta"] = self.delta
         out["m3_cage_of"] = self.cage_of
-        out.update(self.cages.arrays("m3_cage_"))
+        out.update(self.cages.to_arrays("m3_cage_"))
         return out
 
     @classmethod
     def from_arrays(cls, a: dict[str, np.ndarray], tol: float, counts: dict[str, int]) -> MeshSqueeze:
         cells = CellComplex.from_arrays("m3_cells_", a)
-        cages = MeshCageTable.from_arrays("m3_cage_", a)
+        cages = CageTable.from_arrays("m3_cage_", a, "maximal")
         return cls(cells, a["m3_delta"], a["m3_cage_of"], cages, tol, {}, counts)

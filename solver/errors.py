@@ -12,6 +12,7 @@ __all__ = [
     "MeshLimitExceededError",
     "MissingDependencyError",
     "UnsupportedError",
+    "TetrahedralizationError",
 ]
 
 
@@ -147,3 +148,20 @@ class MissingDependencyError(CagingError, ImportError):
 
 class UnsupportedError(CagingError, NotImplementedError):
     """A request the solver does not implement for this kind of object (e.g. minimal cages of 3D meshes)."""
+
+
+class TetrahedralizationError(UnsupportedError):
+    """A valid mesh whose free space the solver cannot decompose: TetGen's constrained tetrahedralisation
+    without Steiner points on the mesh's faces failed, or its output did not pass the exact checks of
+    :mod:`solver.cells3d` (``reason`` says which). The mesh is not wrong, but this method cannot analyse it
+    as given: a small perturbation or a remeshing of the surface usually helps. ``face`` names a mesh face
+    when the failure is tied to one (input index), else None."""
+
+    def __init__(self, reason: str, face: int | None = None) -> None:
+        self.reason = reason
+        self.face = face
+        where = f"face {face}: " if face is not None else ""
+        super().__init__(f"{where}the constrained tetrahedralisation of the free space failed: {reason}")
+
+    def to_dict(self) -> dict[str, object]:
+        return {"reason": self.reason, "face": self.face, "message": str(self)}

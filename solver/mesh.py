@@ -7,7 +7,9 @@ vertices with exactly equal coordinates are one vertex (an STL file stores every
 and vertices no face uses are dropped. Nothing else is changed: a mesh that is not valid raises
 :class:`~solver.errors.InvalidMeshError` naming the face, edge, vertex or body (input indices).
 
-Checks, in order: shapes and finite numbers; limits (``max_faces``, ``max_vertices``); degenerate faces (a
+Checks, in order: shapes and finite numbers; limits (``max_faces`` on the input's faces, ``max_vertices`` on
+the mesh's distinct vertices, so that an STL file, which repeats a vertex in every face around it, meets the
+same limit as any other form of the same mesh); degenerate faces (a
 repeated vertex, or three collinear vertices: zero area, decided exactly); duplicate faces; closedness (every
 edge shared by exactly two faces); consistent orientation (the two faces traverse a shared edge in opposite
 directions); manifold vertices (the faces around a vertex form one fan); self-intersections and bodies that
@@ -199,10 +201,25 @@ def load_mesh(
     return make_mesh(V, F, finger_radius, **limits)
 
 
+class _NoExternalFiles:
+    """The resolver of a mesh file: a file is read from its own bytes only (a glTF buffer or texture that names
+    another file or a URL is refused, never fetched)."""
+
+    def get(self, name: str) -> bytes:
+        raise InvalidMeshError(f"the file refers to another file ({name!r}): embed its buffers (GLB, or data: URIs)")
+
+    __getitem__ = get
+
+    def keys(self) -> list[str]:
+        return []
+
+
 def _read_with_trimesh(data: bytes, ft: str) -> tuple[np.ndarray, np.ndarray]:
     trimesh = _trimesh()
     try:
-        loaded = trimesh.load(io.BytesIO(data), file_type=ft, process=False, maintain_order=True)
+        loaded = trimesh.load(
+            io.BytesIO(data), file_type=ft, process=False, maintain_order=True, resolver=_NoExternalFiles()
+        )
     except Exception as exc:  # trimesh raises many kinds on bad files
         raise InvalidMeshError(f"the {ft.upper()} file could not be read: {exc}") from None
     if isinstance(loaded, trimesh.Scene):
@@ -256,13 +273,12 @@ def make_mesh(
     F0 = _array(faces, np.int64, "faces", "[i, j, k]")
     if len(F0) > max_faces:
         raise MeshLimitExceededError("faces", len(F0), max_faces)
-    if len(V0) > max_vertices:
-        raise MeshLimitExceededError("vertices", len(V0), max_vertices)
     if len(F0) < 4:
         raise InvalidMeshError(f"a closed mesh needs at least 4 faces, got {len(F0)}")
     bad = ~np.isfinite(V0).all(axis=1)
     if bad.any():
         raise InvalidMeshError("vertex coordinates must be finite (no NaN or inf)", vertex=int(np.argmax(bad)))
+    V0 = V0 + 0.0  # -0.0 is 0.0: one vertex, one canonical form
     if np.abs(V0).max() > 1e100:
         raise InvalidMeshError("vertex coordinates must be below 1e100 in magnitude (exact predicates)")
     out_of_range = (F0 < 0) | (len(V0) <= F0)
@@ -283,6 +299,8 @@ def make_mesh(
     new = np.cumsum(used) - 1
     V = np.ascontiguousarray(uniq[used])
     F = np.ascontiguousarray(new[F1])
+    if len(V) > max_vertices:  # the mesh's vertices: an STL file repeats each one in every face around it
+        raise MeshLimitExceededError("vertices", len(V), max_vertices)
     in_vertex = first[used].astype(np.int64)  # the least input index of each vertex's coordinates
     _check_faces(V, F, F0, in_vertex)
     he_twin = _check_edges(F, in_vertex)

@@ -10,7 +10,8 @@ Exact decisions (the sign of ``orient3d`` / ``orient2d`` is exact for any finite
 Distances (floating point, compiled with numba; used only for costs, never for a topological decision):
 
 - :func:`point_triangle_sq` and :func:`segment_segment_sq` (Ericson, *Real-Time Collision Detection*, 5.1.5
-  and 5.1.9), the feature pairs of polytope distances;
+  and 5.1.9), the feature pairs of polytope distances, on :func:`closest_on_triangle` and
+  :func:`closest_on_segments` (the closest points themselves: the candidates of canonical grasps);
 - :func:`hull_distance` — the distance between the convex hulls of two point sets (GJK with the closest point
   of the simplex found region by region), with its closest points, *certified*: the pair is accepted only when
   the plane through it perpendicular to the connecting segment separates the two sets (so the value is the
@@ -35,6 +36,8 @@ __all__ = [
     "triangles_meet",
     "point_triangle_sq",
     "segment_segment_sq",
+    "closest_on_triangle",
+    "closest_on_segments",
     "hull_distance",
     "feature_distance",
 ]
@@ -198,52 +201,54 @@ def _dot(ax, ay, az, bx, by, bz):
 
 
 @_jit
-def point_triangle_sq(px, py, pz, ax, ay, az, bx, by, bz, cx, cy, cz) -> float:
-    """Squared distance from p to the closed triangle abc (Ericson 5.1.5, closest point by Voronoi region)."""
+def closest_on_triangle(px, py, pz, ax, ay, az, bx, by, bz, cx, cy, cz):
+    """The point of the closed triangle abc closest to p (Ericson 5.1.5, by Voronoi region), as (x, y, z)."""
     abx, aby, abz = bx - ax, by - ay, bz - az
     acx, acy, acz = cx - ax, cy - ay, cz - az
     apx, apy, apz = px - ax, py - ay, pz - az
     d1 = _dot(abx, aby, abz, apx, apy, apz)
     d2 = _dot(acx, acy, acz, apx, apy, apz)
     if d1 <= 0.0 and d2 <= 0.0:
-        return apx * apx + apy * apy + apz * apz
+        return ax, ay, az
     bpx, bpy, bpz = px - bx, py - by, pz - bz
     d3 = _dot(abx, aby, abz, bpx, bpy, bpz)
     d4 = _dot(acx, acy, acz, bpx, bpy, bpz)
     if d3 >= 0.0 and d4 <= d3:
-        return bpx * bpx + bpy * bpy + bpz * bpz
+        return bx, by, bz
     vc = d1 * d4 - d3 * d2
     if vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:
         v = d1 / (d1 - d3)
-        qx, qy, qz = ax + v * abx - px, ay + v * aby - py, az + v * abz - pz
-        return qx * qx + qy * qy + qz * qz
+        return ax + v * abx, ay + v * aby, az + v * abz
     cpx, cpy, cpz = px - cx, py - cy, pz - cz
     d5 = _dot(abx, aby, abz, cpx, cpy, cpz)
     d6 = _dot(acx, acy, acz, cpx, cpy, cpz)
     if d6 >= 0.0 and d5 <= d6:
-        return cpx * cpx + cpy * cpy + cpz * cpz
+        return cx, cy, cz
     vb = d5 * d2 - d1 * d6
     if vb <= 0.0 and d2 >= 0.0 and d6 <= 0.0:
         w = d2 / (d2 - d6)
-        qx, qy, qz = ax + w * acx - px, ay + w * acy - py, az + w * acz - pz
-        return qx * qx + qy * qy + qz * qz
+        return ax + w * acx, ay + w * acy, az + w * acz
     va = d3 * d6 - d5 * d4
     if va <= 0.0 and (d4 - d3) >= 0.0 and (d5 - d6) >= 0.0:
         w = (d4 - d3) / ((d4 - d3) + (d5 - d6))
-        qx, qy, qz = bx + w * (cx - bx) - px, by + w * (cy - by) - py, bz + w * (cz - bz) - pz
-        return qx * qx + qy * qy + qz * qz
+        return bx + w * (cx - bx), by + w * (cy - by), bz + w * (cz - bz)
     denom = 1.0 / (va + vb + vc)
     v = vb * denom
     w = vc * denom
-    qx = ax + abx * v + acx * w - px
-    qy = ay + aby * v + acy * w - py
-    qz = az + abz * v + acz * w - pz
-    return qx * qx + qy * qy + qz * qz
+    return ax + abx * v + acx * w, ay + aby * v + acy * w, az + abz * v + acz * w
 
 
 @_jit
-def segment_segment_sq(p1x, p1y, p1z, q1x, q1y, q1z, p2x, p2y, p2z, q2x, q2y, q2z) -> float:
-    """Squared distance between the closed segments p1q1 and p2q2 (Ericson 5.1.9)."""
+def point_triangle_sq(px, py, pz, ax, ay, az, bx, by, bz, cx, cy, cz) -> float:
+    """Squared distance from p to the closed triangle abc."""
+    qx, qy, qz = closest_on_triangle(px, py, pz, ax, ay, az, bx, by, bz, cx, cy, cz)
+    return (qx - px) ** 2 + (qy - py) ** 2 + (qz - pz) ** 2
+
+
+@_jit
+def closest_on_segments(p1x, p1y, p1z, q1x, q1y, q1z, p2x, p2y, p2z, q2x, q2y, q2z):
+    """Parameters (s, t) of a closest pair p1 + s (q1 − p1), p2 + t (q2 − p2) of the closed segments p1q1 and
+    p2q2 (Ericson 5.1.9; for parallel segments one pair of the family)."""
     d1x, d1y, d1z = q1x - p1x, q1y - p1y, q1z - p1z
     d2x, d2y, d2z = q2x - p2x, q2y - p2y, q2z - p2z
     rx, ry, rz = p1x - p2x, p1y - p2y, p1z - p2z
@@ -251,29 +256,32 @@ def segment_segment_sq(p1x, p1y, p1z, q1x, q1y, q1z, p2x, p2y, p2z, q2x, q2y, q2
     e = _dot(d2x, d2y, d2z, d2x, d2y, d2z)
     f = _dot(d2x, d2y, d2z, rx, ry, rz)
     if a <= 0.0 and e <= 0.0:
-        return rx * rx + ry * ry + rz * rz
+        return 0.0, 0.0
     if a <= 0.0:
-        s = 0.0
-        t = min(1.0, max(0.0, f / e))
-    else:
-        c = _dot(d1x, d1y, d1z, rx, ry, rz)
-        if e <= 0.0:
-            t = 0.0
-            s = min(1.0, max(0.0, -c / a))
-        else:
-            b = _dot(d1x, d1y, d1z, d2x, d2y, d2z)
-            denom = a * e - b * b
-            s = min(1.0, max(0.0, (b * f - c * e) / denom)) if denom > 0.0 else 0.0
-            t = (b * s + f) / e
-            if t < 0.0:
-                t = 0.0
-                s = min(1.0, max(0.0, -c / a))
-            elif t > 1.0:
-                t = 1.0
-                s = min(1.0, max(0.0, (b - c) / a))
-    x = p1x + d1x * s - (p2x + d2x * t)
-    y = p1y + d1y * s - (p2y + d2y * t)
-    z = p1z + d1z * s - (p2z + d2z * t)
+        return 0.0, min(1.0, max(0.0, f / e))
+    c = _dot(d1x, d1y, d1z, rx, ry, rz)
+    if e <= 0.0:
+        return min(1.0, max(0.0, -c / a)), 0.0
+    b = _dot(d1x, d1y, d1z, d2x, d2y, d2z)
+    denom = a * e - b * b
+    s = min(1.0, max(0.0, (b * f - c * e) / denom)) if denom > 0.0 else 0.0
+    t = (b * s + f) / e
+    if t < 0.0:
+        t = 0.0
+        s = min(1.0, max(0.0, -c / a))
+    elif t > 1.0:
+        t = 1.0
+        s = min(1.0, max(0.0, (b - c) / a))
+    return s, t
+
+
+@_jit
+def segment_segment_sq(p1x, p1y, p1z, q1x, q1y, q1z, p2x, p2y, p2z, q2x, q2y, q2z) -> float:
+    """Squared distance between the closed segments p1q1 and p2q2."""
+    s, t = closest_on_segments(p1x, p1y, p1z, q1x, q1y, q1z, p2x, p2y, p2z, q2x, q2y, q2z)
+    x = p1x + (q1x - p1x) * s - (p2x + (q2x - p2x) * t)
+    y = p1y + (q1y - p1y) * s - (p2y + (q2y - p2y) * t)
+    z = p1z + (q1z - p1z) * s - (p2z + (q2z - p2z) * t)
     return x * x + y * y + z * z
 
 

@@ -32,6 +32,8 @@ def test_biconcave_disc_is_caged_at_its_rim_thickness(n_theta, n_rings):
     assert len(cages) == 1
     assert cages.critical[0] == pytest.approx(1.0, abs=1e-9)
     assert cages.separation[0] == pytest.approx(0.2, abs=1e-9)  # the dimples' centres
+    np.testing.assert_allclose(cages.grasp_u[0], [0.0, 0.0, -0.1], atol=1e-12)  # u before v: the lower one
+    np.testing.assert_allclose(cages.grasp_v[0], [0.0, 0.0, 0.1], atol=1e-12)
     q = res.query(DIMPLE_U, DIMPLE_V)
     assert not q.in_collision.any()
     np.testing.assert_allclose(q.d_plus, 1.0, atol=1e-9)
@@ -53,6 +55,10 @@ def test_pocket_plate_is_caged_at_its_thickness(k):
     assert len(res.maximal_cages) == 1
     assert res.maximal_cages.critical[0] == pytest.approx(1.0, abs=1e-9)
     assert res.maximal_cages.separation[0] == pytest.approx(0.2, abs=1e-9)
+    # the grasp is canonical: the pockets' floors are parallel, every (x, y) of the floors is a closest pair, and
+    # the lexicographically least one is reported (the corner x = y = -a), fingers ordered (u below v)
+    np.testing.assert_allclose(res.maximal_cages.grasp_u[0], [-1.0, -1.0, -0.1], atol=1e-12)
+    np.testing.assert_allclose(res.maximal_cages.grasp_v[0], [-1.0, -1.0, 0.1], atol=1e-12)
     rng = np.random.default_rng(k)
     U = np.column_stack([rng.uniform(-0.95, 0.95, (200, 2)), rng.uniform(0.11, 0.5, 200)])
     V = np.column_stack([rng.uniform(-0.95, 0.95, (200, 2)), rng.uniform(-0.5, -0.11, 200)])

@@ -44,8 +44,9 @@ def test_rigid_motions_and_scaling(shape):
     assert qb.squeeze_caged.sum() >= 30
 
 
-def test_face_order_vertex_order_and_rotation_of_faces():
-    V, F = biconcave_disc(12, 3)
+@pytest.mark.parametrize("shape", ["disc", "plate"])
+def test_face_order_vertex_order_and_rotation_of_faces(shape):
+    V, F = biconcave_disc(12, 3) if shape == "disc" else pocket_plate(k=2)
     rng = np.random.default_rng(5)
     perm_v = rng.permutation(len(V))
     inv = np.argsort(perm_v)
@@ -58,10 +59,14 @@ def test_face_order_vertex_order_and_rotation_of_faces():
     assert m1.digest() == m2.digest()
     assert m1.digest() != solver.make_mesh(transform(V, t=(1e-9, 0, 0)), F).digest()
     C = _configs(1)
-    q1 = solver.analyze_mesh(m1).query(C)
+    r1 = solver.analyze_mesh(m1)
+    q1 = r1.query(C)
     r2 = solver.analyze_mesh(m2)
     q2 = r2.query(C)
     np.testing.assert_array_equal(q1.in_collision, q2.in_collision)
     np.testing.assert_allclose(q1.d_plus, q2.d_plus, rtol=1e-12)
     np.testing.assert_array_equal(q1.squeeze_caged, q2.squeeze_caged)
     assert r2.maximal_cages.critical.tolist() == pytest.approx([1.0])
+    # the same cage table row by row, canonical grasps included (the plate's grasp is one of a family)
+    for name in ("critical", "grasp_u", "grasp_v", "separation", "margin"):
+        np.testing.assert_allclose(getattr(r2.maximal_cages, name), getattr(r1.maximal_cages, name), atol=1e-12)

@@ -25,9 +25,9 @@ def test_every_cage_is_realised_next_to_its_grasp(two_bodies):
         cx = res.squeeze.cells
         assert len(cages) >= 1
         for c in range(len(cages)):
-            u, v = cages.u[c], cages.v[c]
+            u, v = cages.grasp_u[c], cages.grasp_v[c]
             assert np.linalg.norm(u - v) == pytest.approx(cages.separation[c], abs=1e-9)
-            pieces = cages.pieces[cages.offsets[c] : cages.offsets[c + 1]]
+            pieces = cages.pieces_of(c)
             found = False
             def near(p, c, cx=cx):
                 X = cx.cell_vertices(c)
@@ -79,7 +79,7 @@ def test_artifact_round_trip(tmp_path, two_bodies):
         for name in ("separation", "in_collision", "squeeze_caged", "maximal_cage_id"):
             np.testing.assert_array_equal(getattr(q1, name), getattr(q0, name))
         np.testing.assert_array_equal(np.nan_to_num(q1.d_plus), np.nan_to_num(q0.d_plus))
-        assert back.maximal_cages.to_records() == res.maximal_cages.to_records()
+        assert [c.to_dict() for c in back.maximal_cages] == [c.to_dict() for c in res.maximal_cages]
         assert back.mesh.digest() == res.mesh.digest()
         assert type(solver.load_analysis(mm)).__name__ == "MeshAnalysis"
         del back, q1
@@ -94,7 +94,7 @@ def test_artifact_round_trip(tmp_path, two_bodies):
 
 def test_api_vocabulary_and_errors(two_bodies):
     res = two_bodies
-    rec = res.maximal_cages.to_records(0, 1)[0]
+    rec = res.maximal_cages[0].to_dict()
     assert set(rec) == {"cage_id", "d_plus", "margin", "grasp", "pieces"}
     assert set(rec["grasp"]) == {"u", "v", "separation"} and len(rec["grasp"]["u"]) == 3
     q = res.query([[0, 0, 0.2]], [[0, 0, -0.2]])
