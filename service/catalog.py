@@ -3,7 +3,9 @@
 Content addressing: an object's id is the SHA-256 of its canonical geometry (``CagingObject.
 canonical_polygons()``: CCW, each polygon from its least vertex, polygons sorted; coordinates hashed as exact
 float64 bytes), its finger radius and ``solver.FORMAT_VERSION``. The same object uploaded twice —
-concurrently or not — has one record, so it is computed once.
+concurrently or not — has one record, so it is computed once. A mesh's id is the SHA-256 of its canonical form
+(``Mesh.canonical_bytes()``: vertices sorted, faces re-indexed, rotated and sorted; exact float64 bytes; the
+finger radius) and ``solver.MESH_FORMAT_VERSION``: the same mesh in any file format has the same id.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from collections.abc import Callable, Iterator
 from typing import Any, Literal
 
 import numpy as np
+import orjson
 from pydantic import ValidationError
 
 import solver
@@ -26,7 +29,7 @@ from service.cache import Loaded
 from service.errors import ApiError, solver_error, validation_error
 from service.jobs import JobQueue
 from service.records import ObjectRecord
-from service.schemas import ObjectIn
+from service.schemas import MeshIn, ObjectIn
 from service.serialize import (
     NDJSON,
     cage_rows,
@@ -39,12 +42,30 @@ from service.serialize import (
 from service.settings import Settings
 from service.store import Store
 
-__all__ = ["object_id", "Catalog", "CageQuery", "encode_cursor", "decode_cursor", "DEFAULT_PAGE"]
+__all__ = [
+    "object_id",
+    "mesh_object_id",
+    "Catalog",
+    "CageQuery",
+    "encode_cursor",
+    "decode_cursor",
+    "DEFAULT_PAGE",
+    "MESH_TYPES",
+]
 
 _OBJECT_ID = re.compile(r"[0-9a-f]{64}")
 DEFAULT_PAGE = 100
 _CURSOR = b"after:"
 CageKind = Literal["maximal", "minimal"]
+#: Mesh file uploads: media type -> the solver's file type.
+MESH_TYPES = {
+    "model/stl": "stl",
+    "model/obj": "obj",
+    "model/gltf-binary": "glb",
+    "model/gltf+json": "gltf",
+    "model/x-ply": "ply",
+}
+_NO_3D = "this service is installed without the [3d] extra (pip install 'two-finger-caging[3d]'), so it takes no meshes"
 
 
 def encode_cursor(cage_id: int) -> str:
@@ -88,6 +109,23 @@ def object_id(canonical: list[list[list[float]]], finger_radius: float, format_v
     return h.hexdigest()
 
 
+def mesh_object_id(canonical_bytes: bytes, format_version: int) -> str:
+    """SHA-256 hex of a mesh's canonical bytes (``Mesh.canonical_bytes()``) and the solver's mesh format version."""
+    h = hashlib.sha256(b"two-finger-caging/mesh/v1\0")
+    h.update(struct.pack("<q", int(format_version)))
+    h.update(canonical_bytes)
+    return h.hexdigest()
+
+
+def _is_mesh_json(body: bytes) -> bool:
+    """Whether a JSON upload is a mesh (``{"mesh": ...}``); anything else is read as polygons."""
+    try:
+        doc = orjson.loads(body)
+    except orjson.JSONDecodeError:
+        return False
+    return isinstance(doc, dict) and "mesh" in doc and "polygons" not in doc
+
+
 class Catalog:
     """Objects as the API sees them, over a ``Store`` and a ``JobQueue``."""
 
@@ -96,13 +134,76 @@ class Catalog:
         self.store = store
         self.queue = queue
 
+    def submit_upload(self, media_type: str, body: bytes) -> ObjectRecord:
+        """``submit`` for an upload body: JSON (polygons or a mesh) or a mesh file of a type in MESH_TYPES."""
+        if media_type in MESH_TYPES:
+            return self.submit_mesh_file(body, MESH_TYPES[media_type], media_type)
+        return self.submit_json(body)
+
     def submit_json(self, body: bytes) -> ObjectRecord:
-        """``submit`` for a JSON body (an ``ObjectIn``); a 422 naming the position of what is invalid."""
+        """``submit`` for a JSON body (an ``ObjectIn`` or a ``MeshIn``); a 422 naming the position of what is
+        invalid."""
+        model: type[ObjectIn] | type[MeshIn] = MeshIn if _is_mesh_json(body) else ObjectIn
         try:
-            parsed = ObjectIn.model_validate_json(body)
+            parsed = model.model_validate_json(body)
         except ValidationError as exc:
             raise validation_error(exc.errors(include_url=False, include_input=False), strip=None) from None
+        if isinstance(parsed, MeshIn):
+            s = self.settings
+            m = parsed.mesh
+            mesh = self._mesh(
+                lambda: solver.make_mesh(
+                    m.vertices, m.faces, parsed.finger_radius, max_faces=s.max_faces, max_vertices=s.max_mesh_vertices
+                )
+            )
+            return self.submit_mesh(mesh)
         return self.submit(parsed)
+
+    def submit_mesh_file(self, body: bytes, file_type: str, media_type: str) -> ObjectRecord:
+        """``submit_mesh`` for a mesh file (``file_type`` one of the solver's); a 422 naming the face, edge or
+        vertex of what is invalid; a 415 when the service has no [3d] extra."""
+        s = self.settings
+        limits = {"max_faces": s.max_faces, "max_vertices": s.max_mesh_vertices}
+        try:
+            mesh = self._mesh(lambda: solver.load_mesh(body, file_type, **limits))
+        except ApiError as exc:
+            if exc.code != "missing_dependency":
+                raise
+            raise ApiError(
+                415,
+                "unsupported_media_type",
+                f"Content-Type {media_type!r} is not accepted here: {_NO_3D}",
+                content_type=media_type,
+                accepted=["application/json"],
+                extra="3d",
+            ) from None
+        return self.submit_mesh(mesh)
+
+    @staticmethod
+    def _mesh(load: Callable[[], Any]) -> Any:
+        """``load()``: a mesh validated, or tetrahedralised; a 422 naming what is invalid (or ``unsupported``),
+        ``missing_dependency`` without the [3d] extra."""
+        try:
+            return load()
+        except (solver.InvalidMeshError, solver.UnsupportedError) as exc:
+            raise solver_error(exc) from None
+        except solver.MissingDependencyError as exc:
+            raise ApiError(422, "missing_dependency", f"{_NO_3D}: {exc}", extra="3d", package=exc.package) from None
+
+    def submit_mesh(self, mesh: Any) -> ObjectRecord:
+        """Register a validated mesh (a ``solver.Mesh``) like ``submit`` registers polygons. A new mesh is first
+        tetrahedralised as its job will (TetGen, a fraction of a second), so that a job never fails on that:
+        a mesh TetGen cannot handle is a 422 ``unsupported`` here."""
+        oid = mesh_object_id(mesh.canonical_bytes(), solver.MESH_FORMAT_VERSION)
+
+        def check() -> None:
+            self._mesh(lambda: solver.check_tetrahedralization(mesh))
+
+        fields = {
+            "kind": "mesh", "n_vertices": mesh.n_vertices, "n_polygons": 0, "n_faces": mesh.n_faces,
+            "n_bodies": mesh.n_bodies, "finger_radius": float(mesh.finger_radius),
+        }  # fmt: skip
+        return self._register(oid, fields, lambda: self.store.put_mesh(oid, mesh.canonical_dict()), check)
 
     def submit(self, body: ObjectIn) -> ObjectRecord:
         """Validate an object, store its geometry, and enqueue its job unless it is known already.
@@ -131,20 +232,31 @@ class Catalog:
             raise solver_error(exc) from None
         canonical = obj.canonical_polygons()
         oid = object_id(canonical, body.finger_radius, solver.FORMAT_VERSION)
+        fields = {
+            "n_vertices": sum(len(p) for p in canonical),
+            "n_polygons": len(canonical),
+            "finger_radius": float(body.finger_radius),
+        }
+        return self._register(oid, fields, lambda: self.store.put_geometry(oid, canonical, body.finger_radius))
+
+    def _register(
+        self,
+        oid: str,
+        fields: dict[str, Any],
+        store: Callable[[], None],
+        check: Callable[[], None] | None = None,
+    ) -> ObjectRecord:
+        """The record of ``oid``: created (``store`` the geometry, then the record, then the job) when it is
+        new, queued again when it failed, else as it is. ``check`` runs first for a new or failed object."""
         index = self.store.index
         record = index.get(oid)
+        if check is not None and (record is None or record.state == "failed"):
+            check()
         if record is None:
-            self.store.put_geometry(oid, canonical, body.finger_radius)
+            store()
             now = time.time()
             fresh = ObjectRecord(
-                object_id=oid,
-                state="queued",
-                n_vertices=sum(len(p) for p in canonical),
-                n_polygons=len(canonical),
-                finger_radius=float(body.finger_radius),
-                created_at=now,
-                updated_at=now,
-                enqueued_at=now,
+                object_id=oid, state="queued", created_at=now, updated_at=now, enqueued_at=now, **fields
             )
             if index.create(fresh):
                 self.queue.enqueue(oid)
@@ -210,7 +322,10 @@ class Catalog:
                 [{"loc": ["query", "cursor"], "msg": "give either cursor or offset, not both", "type": "value_error"}]
             )
         analysis = self.ready(oid).analysis
-        table = (analysis.maximal_cages if kind == "maximal" else analysis.minimal_cages).filter(q.min_margin)
+        try:
+            table = (analysis.maximal_cages if kind == "maximal" else analysis.minimal_cages).filter(q.min_margin)
+        except solver.UnsupportedError as exc:  # a mesh's minimal cages are not computed
+            raise solver_error(exc) from None
         if q.cursor is not None:
             start = int(np.searchsorted(table.cage_id, decode_cursor(q.cursor), side="right"))
         else:
@@ -252,13 +367,14 @@ class Catalog:
         return cages_arrow(table, pieces=q.pieces, metadata={"object_id": oid})
 
     def query(self, oid: str, body: bytes, reject_collisions: bool = False) -> bytes:
-        """``{"results": [...]}`` for a ``QueryIn`` body, in request order.
+        """``{"results": [...]}`` for a ``QueryIn`` body (``MeshQueryIn`` for a mesh: points of three
+        coordinates), in request order.
 
         Configurations in collision get null d values; with ``reject_collisions`` they are a 422 that lists
         their indices instead.
         """
         loaded = self.ready(oid)
-        configs = parse_configurations(body, self.settings.max_batch)
+        configs = parse_configurations(body, self.settings.max_batch, loaded.analysis.dim)
         try:
             result = loaded.analysis.query(configs)
         except solver.InvalidConfigurationError as exc:

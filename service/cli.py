@@ -1,4 +1,8 @@
-"""The ``caging`` command: ``solve``, ``query``, ``serve`` and ``worker``.
+"""The ``caging`` command: ``solve``, ``query``, ``render``, ``serve`` and ``worker``.
+
+``OBJECT`` is a JSON file of polygons (``{"polygons", "finger_radius"}``) or of a mesh (``{"mesh":
+{"vertices", "faces"}, "finger_radius"}``), or a mesh file (``.stl .obj .ply .glb .gltf``): a mesh is analysed
+in 3D (maximal cages only), its configurations have three coordinates and ``render`` draws it as a glTF scene.
 
 Each subcommand is a ``Command``: a name, a help line, a function that adds its arguments and one that runs
 it. ``COMMANDS`` lists them; a new subcommand is one more entry (``main`` builds the parser from the list).
@@ -92,13 +96,41 @@ def _progress() -> tuple[Callable[[float, str], None] | None, Callable[[], None]
     return update, bar.close
 
 
-def _analyze(args: argparse.Namespace, *, maximal: bool, minimal: bool) -> Any:
-    import solver
-    from service.schemas import ObjectIn
+_MESH_SUFFIXES = (".stl", ".obj", ".ply", ".glb", ".gltf")
 
-    obj = _validated(ObjectIn, _read_json(args.object), args.object)
+
+def _load(path: str) -> Any:
+    """The object of ``OBJECT``: polygons (an ``ObjectIn``) or a mesh (a ``solver.Mesh``), validated."""
+    import solver
+    from service.schemas import MeshIn, ObjectIn
+
+    try:
+        if Path(path).suffix.lower() in _MESH_SUFFIXES:
+            return solver.load_mesh(path)
+        doc = _read_json(path)
+        if isinstance(doc, dict) and "mesh" in doc:
+            _validated(MeshIn, doc, path)
+            return solver.mesh_from_json(doc)
+    except OSError as exc:
+        raise CommandError(f"cannot read {path}: {exc.strerror or exc}") from None
+    except solver.CagingError as exc:
+        raise CommandError(f"{path}: {exc}") from None
+    return _validated(ObjectIn, doc, path)
+
+
+def _analyze(args: argparse.Namespace, *, maximal: bool, minimal: bool, obj: Any = None) -> Any:
+    """The analysis of ``OBJECT`` (``obj`` when it is loaded already): polygons with the method asked for, or a
+    mesh (maximal cages only)."""
+    import solver
+
+    obj = _load(args.object) if obj is None else obj
+    mesh = isinstance(obj, solver.Mesh)
+    if mesh and args.method != "convex":
+        raise CommandError(f"{args.object}: a mesh is analysed by convex cells only (--method convex)")
     progress, close = _progress()
     try:
+        if mesh:
+            return solver.analyze(obj, progress=progress)
         return solver.analyze(
             obj.polygons, obj.finger_radius, method=args.method, maximal=maximal, minimal=minimal, progress=progress
         )
@@ -146,7 +178,12 @@ def _positive(text: str) -> int:
 
 
 def _add_common(p: argparse.ArgumentParser, output: str = "OUT.json") -> None:
-    p.add_argument("object", metavar="OBJECT.json", help='{"polygons": [[[x, y], ...], ...], "finger_radius": 0}')
+    p.add_argument(
+        "object",
+        metavar="OBJECT",
+        help='{"polygons": [[[x, y], ...], ...], "finger_radius": 0} (JSON), or a mesh: .stl .obj .ply .glb .gltf, '
+        'or JSON {"mesh": {"vertices": [[x, y, z], ...], "faces": [[i, j, k], ...]}}',
+    )
     p.add_argument("--method", choices=("convex", "edges"), default="convex", help="maximal-cage method")
     p.add_argument("-o", "--output", metavar=output, help="write here instead of stdout")
 
@@ -167,26 +204,32 @@ def _add_solve(p: argparse.ArgumentParser) -> None:
 
 
 def _solve_json(maximal: Any, minimal: Any, pieces: bool) -> Iterator[bytes]:
+    """Both lists; ``minimal`` None (a mesh: not computed) is ``null``."""
     from service.serialize import cages_json_array
 
     yield b'{"maximal_cages":'
     yield from cages_json_array(maximal, pieces=pieces)
     yield b',"minimal_cages":'
-    yield from cages_json_array(minimal, pieces=pieces)
+    if minimal is None:
+        yield b"null"
+    else:
+        yield from cages_json_array(minimal, pieces=pieces)
     yield b"}\n"
 
 
 def _solve_arrow(maximal: Any, minimal: Any, pieces: bool) -> Iterator[bytes]:
-    """Both cage lists in one Arrow stream: a ``kind`` column, and d_plus (d_minus) NaN on minimal (maximal) rows."""
+    """Both cage lists in one Arrow stream: a ``kind`` column, and d_plus (d_minus) NaN on minimal (maximal) rows;
+    ``minimal`` None (a mesh) leaves its rows and its count in the metadata out."""
     import numpy as np
 
     from service.columnar import write_stream
     from service.serialize import ARROW_ROWS, cage_columns
 
-    dtype = np.result_type(maximal.pieces.dtype, minimal.pieces.dtype)
+    tables = (maximal,) if minimal is None else (maximal, minimal)
+    dtype = np.result_type(*(t.pieces.dtype for t in tables))
 
     def batches() -> Iterator[dict[str, Any]]:
-        for table in (maximal, minimal):
+        for table in tables:
             for a in range(0, max(len(table), 1 if table is maximal else 0), ARROW_ROWS):
                 part = table[a : a + ARROW_ROWS]
                 cols = cage_columns(part, pieces=False)
@@ -201,21 +244,24 @@ def _solve_arrow(maximal: Any, minimal: Any, pieces: bool) -> Iterator[bytes]:
                     out["pieces"] = Ragged(part.piece_offsets, part.pieces.astype(dtype, copy=False))
                 yield out
 
-    meta = {"maximal_cages": str(len(maximal)), "minimal_cages": str(len(minimal))}
+    meta = {f"{t.kind}_cages": str(len(t)) for t in tables}
     return write_stream(batches(), meta)
 
 
 def _run_solve(args: argparse.Namespace) -> int:
     """The cages, strongest first (``--top``, ``--min-margin``), as JSON, NDJSON or an Arrow stream."""
     analysis = _analyze(args, maximal=not args.no_maximal, minimal=not args.no_minimal)
-    maximal, minimal = (t.filter(args.min_margin)[: args.top] for t in (analysis.maximal_cages, analysis.minimal_cages))
+    maximal = analysis.maximal_cages.filter(args.min_margin)[: args.top]
+    minimal = None  # a mesh: stretch is not computed
+    if analysis.dim == 2:
+        minimal = analysis.minimal_cages.filter(args.min_margin)[: args.top]
     pieces = not args.no_pieces
     if args.format == "json":
         chunks = _solve_json(maximal, minimal, pieces)
     elif args.format == "ndjson":
         from service.serialize import cages_ndjson
 
-        chunks = (c for t in (maximal, minimal) for c in cages_ndjson(t, pieces=pieces))
+        chunks = (c for t in (maximal, minimal) if t is not None for c in cages_ndjson(t, pieces=pieces))
     else:
         chunks = _solve_arrow(maximal, minimal, pieces)
     _write_chunks(chunks, args.output)
@@ -224,20 +270,32 @@ def _run_solve(args: argparse.Namespace) -> int:
 
 def _add_query(p: argparse.ArgumentParser) -> None:
     _add_common(p)
-    p.add_argument("configs", metavar="CONFIGS.json", help='{"configurations": [[[ux, uy], [vx, vy]], ...]}')
+    p.add_argument(
+        "configs",
+        metavar="CONFIGS.json",
+        help='{"configurations": [[[ux, uy], [vx, vy]], ...]} (a mesh: [[[ux, uy, uz], [vx, vy, vz]], ...])',
+    )
+
+
+def _configurations(path: str, dim: int) -> Any:
+    """The configurations of ``CONFIGS.json`` as an (N, 2, dim) array, validated for the object's dimension."""
+    import numpy as np
+
+    from service.schemas import MeshQueryIn, QueryIn
+
+    batch = _validated(MeshQueryIn if dim == 3 else QueryIn, _read_json(path), path)
+    return np.asarray(batch.configurations, dtype=np.float64).reshape(-1, 2, dim)
 
 
 def _run_query(args: argparse.Namespace) -> int:
-    import numpy as np
-
     import solver
-    from service.schemas import QueryIn
     from service.serialize import results_json
 
-    batch = _validated(QueryIn, _read_json(args.configs), args.configs)
-    analysis = _analyze(args, maximal=True, minimal=True)
+    obj = _load(args.object)
+    configs = _configurations(args.configs, 3 if isinstance(obj, solver.Mesh) else 2)  # bad input: before the work
+    analysis = _analyze(args, maximal=True, minimal=True, obj=obj)
     try:
-        result = analysis.query(np.asarray(batch.configurations, dtype=np.float64).reshape(-1, 2, 2))
+        result = analysis.query(configs)
     except solver.CagingError as exc:
         raise CommandError(f"{args.configs}: {exc}") from None
     _write({"results": results_json(result)}, args.output)
@@ -247,41 +305,71 @@ def _run_query(args: argparse.Namespace) -> int:
 # -- render --------------------------------------------------------------------------------------------------
 
 
-def _xy(text: str) -> tuple[float, float]:
+def _point(text: str) -> tuple[float, ...]:
     try:
-        x, y = (float(t) for t in text.split(","))
+        p = tuple(float(t) for t in text.split(","))
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected x,y, got {text!r}") from None
-    return x, y
+        p = ()
+    if len(p) not in (2, 3):
+        raise argparse.ArgumentTypeError(f"expected x,y (or x,y,z for a mesh), got {text!r}")
+    return p
 
 
 def _add_render(p: argparse.ArgumentParser) -> None:
     _add_common(p, output="OUT.svg")
     p.set_defaults(output=None)
     p.add_argument("--queries", metavar="CONFIGS.json", help="also draw these configurations, coloured by result")
-    p.add_argument("--u", type=_xy, metavar="X,Y", help="draw the caging region of finger 2 with finger 1 at X,Y")
+    p.add_argument(
+        "--u", type=_point, metavar="X,Y", help="draw the caging region of finger 2 with finger 1 at X,Y (mesh: X,Y,Z)"
+    )
     p.add_argument("--resolution", type=int, default=128, help="caging-region raster cells along the longer side")
     p.add_argument("--region-json", metavar="REGION.json", help="with --u: also write the caging region as JSON")
     p.add_argument("--width", type=int, default=720, help="plot width in pixels")
     p.add_argument("--no-labels", action="store_true", help="do not label the grasps with d+ / d-")
+    p.add_argument("--top", type=_positive, default=10, metavar="K", help="a mesh: the K strongest cages' grasps")
+    p.add_argument(
+        "--tolerance", type=float, default=1e-3, help="a mesh: the region's balls within this fraction of its diagonal"
+    )
+
+
+def _run_render_mesh(args: argparse.Namespace, mesh: Any) -> int:
+    """A mesh's glTF scene (``-o scene.glb``, else stdout): its strongest cages and, with ``--u``, its caging
+    region."""
+    import solver
+
+    if args.output not in (None, "-") and Path(args.output).suffix.lower() != ".glb":
+        raise CommandError(f"{args.object}: a mesh is drawn as a glTF scene: write a .glb file, not {args.output}")
+    if args.queries or args.region_json:
+        raise CommandError(f"{args.object}: --queries and --region-json draw polygons; a mesh's scene takes --u")
+    if args.u is not None and len(args.u) != 3:
+        raise CommandError(f"--u: a mesh needs x,y,z, got {len(args.u)} numbers")
+    analysis = _analyze(args, maximal=True, minimal=False, obj=mesh)
+    try:
+        glb = solver.render_gltf(analysis, top=args.top, u=args.u, tolerance=args.tolerance * analysis.mesh.scale)
+    except solver.CagingError as exc:
+        raise CommandError(str(exc)) from None
+    _write_out(glb, args.output)
+    return 0
 
 
 def _run_render(args: argparse.Namespace) -> int:
-    """An SVG of the object's cages (``-o cages.svg``, else stdout); with ``--u`` its caging region."""
+    """An SVG of the object's cages (``-o cages.svg``, else stdout); with ``--u`` its caging region. A mesh is
+    drawn as a glTF scene (``-o scene.glb``)."""
     if args.region_json and args.u is None:
         raise CommandError("--region-json needs --u")
-    import numpy as np
-
     import solver
-    from service.schemas import QueryIn
     from solver.region import caging_region
     from solver.render import render_svg
 
-    queries = None
-    if args.queries:
-        batch = _validated(QueryIn, _read_json(args.queries), args.queries)
-        queries = np.asarray(batch.configurations, dtype=np.float64).reshape(-1, 2, 2)
-    analysis = _analyze(args, maximal=True, minimal=True)
+    obj = _load(args.object)
+    if isinstance(obj, solver.Mesh):
+        return _run_render_mesh(args, obj)
+    if (args.output or "").lower().endswith(".glb"):
+        raise CommandError(f"{args.object}: polygons are drawn as SVG: write an .svg file, not {args.output}")
+    if args.u is not None and len(args.u) != 2:
+        raise CommandError(f"--u: polygons need x,y, got {len(args.u)} numbers")
+    queries = _configurations(args.queries, 2) if args.queries else None
+    analysis = _analyze(args, maximal=True, minimal=True, obj=obj)
     try:
         region = caging_region(analysis, args.u, args.resolution) if args.u is not None else None
         svg = render_svg(
@@ -437,7 +525,8 @@ COMMANDS: list[Command] = [
     Command("query", "answer caging queries for finger configurations", _add_query, _run_query),
     Command("serve", "run the HTTP API (and, in the embedded mode, a worker)", _add_serve, _run_serve),
     Command("worker", "run job workers (scale-out mode: as many as needed)", _add_worker, _run_worker),
-    Command("render", "draw an object's cages (and a caging region) as SVG", _add_render, _run_render),
+    Command("render", "draw an object's cages (and a caging region): SVG, or a mesh's glTF scene", _add_render,
+            _run_render),
 ]
 
 

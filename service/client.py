@@ -9,6 +9,12 @@ Cage lists are paged by the server; ``iter_cages`` follows the pages (an iterato
 first), ``maximal_cages`` / ``minimal_cages`` collect them, and ``cage_arrays`` fetches the columnar export
 (an Arrow IPC stream) as numpy arrays.
 
+Meshes (3D objects): ``upload_mesh`` takes a file path (STL, OBJ, PLY, GLB, glTF or JSON), bytes with their
+``file_type``, a trimesh object, a ``{"mesh": ...}`` dict, or vertices and faces arrays; ``query`` takes
+configurations of shape (N, 2, 3); ``caging_region`` and ``scene`` download the caging region (GLB, STL or
+JSON) and the glTF scene. A mesh's minimal cages are not computed (``minimal_cages`` raises
+``CagingAPIError`` with code ``unsupported``).
+
 >>> with CagingClient("http://127.0.0.1:8000") as client:            # doctest: +SKIP
 ...     oid = client.upload([[[0, 0], [3, 0], [3, 1], [0, 1]]]).object_id
 ...     client.wait_ready(oid, timeout=60)
@@ -16,6 +22,7 @@ first), ``maximal_cages`` / ``minimal_cages`` collect them, and ``cage_arrays`` 
 ...     answers.d_plus
 ...     strong = [c.cage_id for c in client.iter_cages(oid, "maximal", min_margin=0.1)]
 ...     columns = client.cage_arrays(oid, "maximal")     # {"cage_id", "d_plus", "grasp_u", ..., "pieces"}
+...     mid = client.upload_mesh("part.stl").object_id     # a mesh; queries (N, 2, 3), scene(mid) -> GLB bytes
 """
 
 from __future__ import annotations
@@ -23,6 +30,7 @@ from __future__ import annotations
 import asyncio
 import dataclasses
 import email.utils
+import os
 import random
 import time
 from collections.abc import AsyncIterator, Callable, Coroutine, Generator, Iterator
@@ -55,6 +63,17 @@ _PAGES: dict[str, type[MaximalCages] | type[MinimalCages]] = {"maximal": Maximal
 #: Cages per page when the SDK walks a whole list (lowered to the server's maximum if that is smaller).
 ITER_PAGE = 1000
 _ARROW_STREAM = "application/vnd.apache.arrow.stream"
+
+#: Media types of mesh uploads by file type (the server's ``MESH_TYPES``, and JSON).
+MESH_MEDIA_TYPES = {
+    "stl": "model/stl",
+    "obj": "model/obj",
+    "ply": "model/x-ply",
+    "glb": "model/gltf-binary",
+    "gltf": "model/gltf+json",
+    "json": "application/json",
+}
+_REGION_TYPES = {"json": "application/json", "glb": "model/gltf-binary", "stl": "model/stl"}
 
 _RETRY_STATUS = {429, 503}
 _MAX_RETRY_AFTER = 60.0
@@ -151,12 +170,48 @@ def _error(response: httpx.Response) -> CagingAPIError:
 
 
 def _configurations(configs: Any) -> np.ndarray:
+    """(N, 2, D) configurations, D = 2 (polygons) or 3 (a mesh); one configuration (2, D) is a batch of one."""
     arr = np.asarray(configs, dtype=np.float64)
-    if arr.ndim == 2 and arr.shape == (2, 2):
+    if arr.ndim == 2 and arr.shape in ((2, 2), (2, 3)):
         arr = arr[None]
-    if arr.ndim != 3 or arr.shape[1:] != (2, 2):
-        raise ValueError(f"configurations must have shape (N, 2, 2) as [[[ux, uy], [vx, vy]], ...], got {arr.shape}")
+    if arr.ndim != 3 or arr.shape[1] != 2 or arr.shape[2] not in (2, 3):
+        raise ValueError(
+            "configurations must have shape (N, 2, 2) as [[[ux, uy], [vx, vy]], ...] or, for a mesh, (N, 2, 3), "
+            f"got {arr.shape}"
+        )
     return arr
+
+
+def _point_text(u: Any) -> str:
+    """A point as the API's ``x,y`` / ``x,y,z`` parameter (exact: shortest round-trip digits)."""
+    return ",".join(repr(float(x)) for x in np.asarray(u, dtype=np.float64).ravel())
+
+
+def _mesh_body(source: Any, faces: Any, file_type: str | None, finger_radius: float) -> tuple[bytes, str]:
+    """The upload body of a mesh and its media type (see ``upload_mesh``)."""
+    if faces is not None or (hasattr(source, "vertices") and hasattr(source, "faces")):
+        vertices = source if faces is not None else source.vertices
+        faces = faces if faces is not None else source.faces
+        doc = {
+            "mesh": {"vertices": np.asarray(vertices, dtype=np.float64), "faces": np.asarray(faces, dtype=np.int64)},
+            "finger_radius": float(finger_radius),
+        }
+        return orjson.dumps(doc, option=orjson.OPT_SERIALIZE_NUMPY), MESH_MEDIA_TYPES["json"]
+    if isinstance(source, dict):
+        return orjson.dumps(source, option=orjson.OPT_SERIALIZE_NUMPY), MESH_MEDIA_TYPES["json"]
+    if isinstance(source, str | os.PathLike):
+        path = os.fspath(source)
+        file_type = file_type or os.path.splitext(path)[1].lstrip(".")
+        with open(path, "rb") as fh:
+            data = fh.read()
+    elif isinstance(source, bytes | bytearray | memoryview):
+        data = bytes(source)
+    else:
+        raise TypeError("a mesh is a path, bytes with file_type, a trimesh object, a dict, or vertices and faces")
+    media_type = MESH_MEDIA_TYPES.get((file_type or "").lower())
+    if media_type is None:
+        raise ValueError(f"file_type must be one of {', '.join(MESH_MEDIA_TYPES)}, got {file_type!r}")
+    return data, media_type
 
 
 class _Operations:
@@ -209,9 +264,10 @@ class _Operations:
         *,
         params: dict[str, Any] | None = None,
         accept: str | None = None,
+        content_type: str = "application/json",
     ) -> _Op[httpx.Response]:
         """One request with retries; raises ``CagingAPIError`` for an error status."""
-        headers = {"Content-Type": "application/json"} if body is not None else {}
+        headers = {"Content-Type": content_type} if body is not None else {}
         if accept:
             headers["Accept"] = accept
         request = self._http.build_request(method, path, content=body, headers=headers or None, params=params)
@@ -235,6 +291,16 @@ class _Operations:
         """Upload an object (polygons as nested lists or arrays); its id and status (queued, running or ready)."""
         doc = {"polygons": [np.asarray(p, dtype=np.float64) for p in polygons], "finger_radius": float(finger_radius)}
         response = yield from self._call("POST", "/v1/objects", orjson.dumps(doc, option=orjson.OPT_SERIALIZE_NUMPY))
+        return ObjectAccepted.model_validate_json(response.content)
+
+    def _op_upload_mesh(
+        self, mesh: Any, faces: Any = None, *, file_type: str | None = None, finger_radius: float = 0.0
+    ) -> _Op[ObjectAccepted]:
+        """Upload a mesh: a file path (.stl .obj .ply .glb .gltf .json, or ``file_type``), bytes with their
+        ``file_type``, a trimesh object (its vertices and faces, exactly), a ``{"mesh": ...}`` dict, or vertices
+        (n, 3) with ``faces`` (m, 3); its id and status. The same mesh in any form has the same id."""
+        body, media_type = _mesh_body(mesh, faces, file_type, finger_radius)
+        response = yield from self._call("POST", "/v1/objects", body, content_type=media_type)
         return ObjectAccepted.model_validate_json(response.content)
 
     def _op_status(self, object_id: str) -> _Op[ObjectStatus]:
@@ -334,10 +400,45 @@ class _Operations:
         return out
 
     def _op_query(self, object_id: str, configs: Any) -> _Op[QueryAnswers]:
-        """Answer configurations (array-like of shape (N, 2, 2)); numpy arrays in request order."""
+        """Answer configurations (array-like of shape (N, 2, 2), or (N, 2, 3) for a mesh); numpy arrays in
+        request order."""
         body = orjson.dumps({"configurations": _configurations(configs)}, option=orjson.OPT_SERIALIZE_NUMPY)
         response = yield from self._call("POST", f"/v1/objects/{object_id}/queries", body)
         return QueryAnswers.from_response(QueryOut.model_validate_json(response.content))
+
+    def _op_caging_region(
+        self,
+        object_id: str,
+        u: Any,
+        *,
+        format: Literal["json", "glb", "stl"] = "json",
+        resolution: int | None = None,
+        tolerance: float | None = None,
+    ) -> _Op[dict[str, Any] | bytes]:
+        """The caging region of the second finger for the first at ``u`` ((x, y), or (x, y, z) for a mesh):
+        the JSON document as a dict, or, for a mesh, its region mesh as GLB or STL bytes (``format``);
+        ``resolution`` (polygons' raster) and ``tolerance`` (a mesh's balls, relative to its diagonal)."""
+        params: dict[str, Any] = {"u": _point_text(u)}
+        params.update({k: v for k, v in (("resolution", resolution), ("tolerance", tolerance)) if v is not None})
+        path = f"/v1/objects/{object_id}/caging-region"
+        response = yield from self._call("GET", path, params=params, accept=_REGION_TYPES[format])
+        if format == "json":
+            doc: dict[str, Any] = orjson.loads(response.content)
+            return doc
+        return response.content
+
+    def _op_scene(
+        self, object_id: str, *, top: int = 10, u: Any = None, tolerance: float | None = None
+    ) -> _Op[bytes]:
+        """The glTF scene (GLB bytes) of a mesh: the mesh, the ``top`` strongest cages' grasps and, with ``u``,
+        the caging region of the second finger for the first at ``u`` (x, y, z)."""
+        params: dict[str, Any] = {"top": top}
+        if u is not None:
+            params["u"] = _point_text(u)
+        if tolerance is not None:
+            params["tolerance"] = tolerance
+        response = yield from self._call("GET", f"/v1/objects/{object_id}/scene.glb", params=params, accept="*/*")
+        return response.content
 
     def _op_delete(self, object_id: str) -> _Op[None]:
         """Delete the object (record, geometry and artifact)."""
@@ -410,6 +511,7 @@ class CagingClient(_Operations):
                 outcome = exc
 
     upload = _sync(_Operations._op_upload)
+    upload_mesh = _sync(_Operations._op_upload_mesh)
     status = _sync(_Operations._op_status)
     wait_ready = _sync(_Operations._op_wait_ready)
     maximal_cages = _sync(_Operations._op_maximal_cages)
@@ -417,6 +519,8 @@ class CagingClient(_Operations):
     cage_page = _sync(_Operations._op_cage_page)
     cage_arrays = _sync(_Operations._op_cage_arrays)
     query = _sync(_Operations._op_query)
+    caging_region = _sync(_Operations._op_caging_region)
+    scene = _sync(_Operations._op_scene)
     delete = _sync(_Operations._op_delete)
     ready = _sync(_Operations._op_ready)
 
@@ -465,6 +569,7 @@ class AsyncCagingClient(_Operations):
                 outcome = exc
 
     upload = _async(_Operations._op_upload)
+    upload_mesh = _async(_Operations._op_upload_mesh)
     status = _async(_Operations._op_status)
     wait_ready = _async(_Operations._op_wait_ready)
     maximal_cages = _async(_Operations._op_maximal_cages)
@@ -472,6 +577,8 @@ class AsyncCagingClient(_Operations):
     cage_page = _async(_Operations._op_cage_page)
     cage_arrays = _async(_Operations._op_cage_arrays)
     query = _async(_Operations._op_query)
+    caging_region = _async(_Operations._op_caging_region)
+    scene = _async(_Operations._op_scene)
     delete = _async(_Operations._op_delete)
     ready = _async(_Operations._op_ready)
 

@@ -88,11 +88,15 @@ def limit_code(limit: object) -> str:
 
 
 def solver_error(exc: Exception) -> ApiError:
-    """A 422 for the solver's ``InvalidObjectError`` / ``LimitExceededError`` / ``InvalidConfigurationError``."""
+    """A 422 for the solver's ``InvalidObjectError`` / ``LimitExceededError`` / ``InvalidConfigurationError``,
+    and ``UnsupportedError`` (code ``unsupported``: a valid request this solver does not compute, such as the
+    minimal cages of a mesh, or a mesh whose free space TetGen cannot tetrahedralise)."""
     to_dict = getattr(exc, "to_dict", None)
     fields: dict[str, Any] = dict(to_dict()) if callable(to_dict) else {}
     fields.pop("message", None)
-    if "limit" in fields:
+    if isinstance(exc, NotImplementedError):  # solver.UnsupportedError (the service need not import the solver)
+        code = "unsupported"
+    elif "limit" in fields:
         code = "limit_exceeded"
         fields["limit"] = limit_code(fields["limit"])
     elif "index" in fields or hasattr(exc, "index"):

@@ -210,15 +210,9 @@ class JobQueue:
         try:
             import solver
 
-            polygons, finger_radius = self.store.get_geometry(object_id)
+            doc = self.store.get_object(object_id)
             computing = True
-            analysis = solver.analyze(
-                polygons,
-                finger_radius,
-                method=self.settings.method,
-                max_vertices=self.settings.max_vertices,
-                progress=run.progress,
-            )
+            analysis = self._analyze(solver, doc, run.progress)
             computing = False
             t_store = time.perf_counter()
             self.store.put_artifact(object_id, analysis.to_bytes())
@@ -234,7 +228,7 @@ class JobQueue:
                 "stage": "done",
                 "token": "",
                 "error": None,
-                "counts": {k: int(v) for k, v in analysis.counts.items()},
+                "counts": _counts(analysis),
                 "timings": timings,
             }
             if self.store.index.update(object_id, done) is None:  # deleted meanwhile
@@ -246,6 +240,18 @@ class JobQueue:
             self._failed(rec, exc, transient=is_transient(exc, computing=computing))
         finally:
             run.stop()
+
+    def _analyze(self, solver: Any, doc: dict[str, Any], progress: Any) -> Any:
+        """``solver.analyze`` of a stored object: polygons (with the workers' method), or a mesh (convex cells;
+        maximal cages only), within the settings' limits."""
+        s = self.settings
+        if "mesh" in doc:
+            mesh = solver.mesh_from_json(doc, max_faces=s.max_faces, max_vertices=s.max_mesh_vertices)
+            return solver.analyze(mesh, progress=progress)
+        return solver.analyze(
+            doc["polygons"], float(doc["finger_radius"]), method=s.method, max_vertices=s.max_vertices,
+            progress=progress,
+        )  # fmt: skip
 
     def _failed(self, rec: ObjectRecord, exc: Exception, *, transient: bool) -> None:
         message = (str(exc) or type(exc).__name__)[:_MAX_ERROR_CHARS]
@@ -260,6 +266,14 @@ class JobQueue:
         delay = self.settings.retry_delay * 2 ** (rec.attempts - 1)
         log.warning("job %s attempt %d failed (%s); retrying in %.1fs", rec.object_id, rec.attempts, message, delay)
         self._requeue(rec.object_id, mine, delay)
+
+
+def _counts(analysis: Any) -> dict[str, int | None]:
+    """The record's cage counts: a mesh's minimal cages are not computed (null), not zero."""
+    counts: dict[str, int | None] = {"maximal_cages": len(analysis.maximal_cages), "minimal_cages": None}
+    if analysis.dim == 2:
+        counts["minimal_cages"] = len(analysis.minimal_cages)
+    return counts
 
 
 def _import_solver() -> None:

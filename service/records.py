@@ -59,6 +59,9 @@ class ObjectRecord:
     created_at: float = 0.0
     updated_at: float = 0.0
     enqueued_at: float = 0.0
+    kind: str = "polygons"  # or "mesh": n_vertices, n_faces and n_bodies are the mesh's (n_polygons 0)
+    n_faces: int = 0
+    n_bodies: int = 0
 
     def to_json(self) -> bytes:
         return orjson.dumps(dataclasses.asdict(self))

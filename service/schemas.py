@@ -14,8 +14,13 @@ __all__ = [
     "Coordinate",
     "Point",
     "Configuration",
+    "Point3",
+    "Configuration3",
     "JobStatus",
+    "ObjectKind",
     "ObjectIn",
+    "MeshData",
+    "MeshIn",
     "ObjectAccepted",
     "Counts",
     "ObjectStatus",
@@ -25,6 +30,7 @@ __all__ = [
     "MaximalCages",
     "MinimalCages",
     "QueryIn",
+    "MeshQueryIn",
     "QueryResult",
     "QueryOut",
     "ErrorDetail",
@@ -37,7 +43,11 @@ Coordinate = Annotated[float, Field(strict=True, allow_inf_nan=False)]
 """A finite JSON number (booleans and numeric strings are rejected)."""
 Point = tuple[Coordinate, Coordinate]
 Configuration = tuple[Point, Point]
+Point3 = tuple[Coordinate, Coordinate, Coordinate]
+Configuration3 = tuple[Point3, Point3]
+FaceIndex = Annotated[int, Field(strict=True, ge=0)]
 JobStatus = Literal["queued", "running", "ready", "failed"]
+ObjectKind = Literal["polygons", "mesh"]
 
 
 class _Model(BaseModel):
@@ -48,6 +58,21 @@ class ObjectIn(_Model):
     """An object to analyse: k >= 1 disjoint simple polygons (vertex lists, not closed) and a finger radius."""
 
     polygons: list[Annotated[list[Point], Field(min_length=3)]] = Field(min_length=1)
+    finger_radius: Coordinate = Field(0.0, ge=0.0)
+
+
+class MeshData(_Model):
+    """A closed triangle mesh: vertices and faces (vertex indices, counter-clockwise seen from outside)."""
+
+    vertices: list[Point3] = Field(min_length=4)
+    faces: list[tuple[FaceIndex, FaceIndex, FaceIndex]] = Field(min_length=4)
+
+
+class MeshIn(_Model):
+    """A 3D object: one or more disjoint closed bodies as one triangle mesh, and the finger radius (0: point
+    fingers; ball fingers are not supported for meshes yet)."""
+
+    mesh: MeshData
     finger_radius: Coordinate = Field(0.0, ge=0.0)
 
 
@@ -66,8 +91,11 @@ class ObjectStatus(_Model):
     status: JobStatus
     progress: float = Field(ge=0.0, le=1.0)
     stage: str = ""
+    kind: ObjectKind = Field("polygons", description="polygons (2D) or mesh (3D)")
     n_vertices: int
-    n_polygons: int
+    n_polygons: int | None = Field(None, description="polygons of a 2D object (null for a mesh)")
+    n_faces: int | None = Field(None, description="faces of a mesh (null for polygons)")
+    n_bodies: int | None = Field(None, description="bodies of a mesh (null for polygons)")
     finger_radius: float
     attempts: int = 0
     error: str | None = None
@@ -76,8 +104,10 @@ class ObjectStatus(_Model):
 
 
 class Grasp(_Model):
-    u: tuple[float, float]
-    v: tuple[float, float]
+    """A cage's grasp: fingers at u and v (x, y for polygons; x, y, z for a mesh), u before v."""
+
+    u: tuple[float, float] | tuple[float, float, float]
+    v: tuple[float, float] | tuple[float, float, float]
     separation: float
 
 
@@ -130,8 +160,15 @@ class QueryIn(_Model):
     configurations: list[Configuration] = Field(min_length=1)
 
 
+class MeshQueryIn(_Model):
+    """A batch of finger configurations ``[[ux, uy, uz], [vx, vy, vz]]`` for a mesh, answered in request order."""
+
+    configurations: list[Configuration3] = Field(min_length=1)
+
+
 class QueryResult(_Model):
-    """One configuration's answer; d values and cage ids are null when they do not apply."""
+    """One configuration's answer; d values and cage ids are null when they do not apply. For a mesh, stretch
+    is not computed: ``d_minus`` and ``minimal_cage_id`` are null and ``stretch_caged`` is false."""
 
     separation: float
     in_collision: bool

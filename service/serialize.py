@@ -18,7 +18,7 @@ import orjson
 from pydantic import ValidationError
 
 from service.errors import ApiError, validation_error
-from service.schemas import QueryIn
+from service.schemas import MeshQueryIn, QueryIn
 
 __all__ = [
     "CHUNK_ROWS",
@@ -155,14 +155,17 @@ def results_json(result: Any) -> list[dict[str, Any]]:
     return records
 
 
-def parse_configurations(body: bytes, max_batch: int) -> np.ndarray:
-    """Validate a ``QueryIn`` body and return its configurations as a ``(N, 2, 2)`` float64 array.
+def parse_configurations(body: bytes, max_batch: int, dim: int = 2) -> np.ndarray:
+    """Validate a ``QueryIn`` body (``MeshQueryIn`` for ``dim`` 3) and return its configurations as a
+    ``(N, 2, dim)`` float64 array.
 
-    Raises ``ApiError`` (422) naming the offending position for malformed JSON, wrong types, non-finite
-    numbers, and a batch larger than ``max_batch`` (the limit is named in the body).
+    Raises ``ApiError`` (422) naming the offending position for malformed JSON, wrong types (points of another
+    dimension: ``configurations[i][j]``), non-finite numbers, and a batch larger than ``max_batch`` (the limit
+    is named in the body).
     """
+    model = MeshQueryIn if dim == 3 else QueryIn
     try:
-        batch = QueryIn.model_validate_json(body)
+        batch = model.model_validate_json(body)
     except ValidationError as exc:
         raise validation_error(exc.errors(include_url=False, include_input=False), strip=None) from None
     n = len(batch.configurations)
@@ -175,7 +178,7 @@ def parse_configurations(body: bytes, max_batch: int) -> np.ndarray:
             value=n,
             maximum=max_batch,
         )
-    return np.asarray(batch.configurations, dtype=np.float64).reshape(n, 2, 2)
+    return np.asarray(batch.configurations, dtype=np.float64).reshape(n, 2, dim)
 
 
 def cage_columns(table: Any, *, pieces: bool = True) -> dict[str, Any]:

@@ -38,6 +38,9 @@ class Settings(BaseSettings):
     max_polygons: int = Field(default=1_000, ge=1)
     max_body_bytes: int = Field(default=16 * 1024 * 1024, ge=1024)
     max_object_bytes: int | None = Field(default=None, ge=1024)  # upload bodies; default from max_vertices
+    max_faces: int = Field(default=5_000, ge=4)  # mesh faces (3D analyses: 5,120 faces benchmarked at 0.6 GB)
+    max_mesh_vertices: int = Field(default=5_000, ge=4)  # a mesh's distinct vertices
+    max_mesh_bytes: int | None = Field(default=None, ge=1024)  # mesh file uploads; default from max_faces
     max_batch: int = Field(default=100_000, ge=1)
     max_page: int = Field(default=1_000, ge=1)  # cages per page of the cage lists (the default page is 100)
     body_timeout: float = Field(default=30.0, gt=0)  # seconds for a whole request body to arrive (408 after)
@@ -77,11 +80,19 @@ class Settings(BaseSettings):
 
     @property
     def object_body_limit(self) -> int:
-        """Bytes of an upload body: ``max_object_bytes``, or room for ``max_vertices`` vertices written out
-        at length (128 bytes each, and 64 KiB more), never more than ``max_body_bytes``. An upload larger
-        than any valid object is refused before it is parsed."""
-        derived = 128 * self.max_vertices + 65536
-        return min(self.max_body_bytes, self.max_object_bytes or derived)
+        """Bytes of a JSON upload body: ``max_object_bytes``, or room for ``max_vertices`` polygon vertices
+        written out at length (128 bytes each) or for a JSON mesh within the mesh limits (96 bytes per vertex,
+        24 per face), and 64 KiB more, never more than ``max_body_bytes``. An upload larger than any valid
+        object is refused before it is parsed."""
+        room = max(128 * self.max_vertices, 96 * self.max_mesh_vertices + 24 * self.max_faces)
+        return min(self.max_body_bytes, self.max_object_bytes or room + 65536)
+
+    @property
+    def mesh_body_limit(self) -> int:
+        """Bytes of a mesh file upload (STL, OBJ, PLY, glTF): ``max_mesh_bytes``, or room for ``max_faces``
+        faces written out at length (512 bytes each: an ASCII STL facet with long numbers) and 64 KiB more,
+        never more than ``max_body_bytes``."""
+        return min(self.max_body_bytes, self.max_mesh_bytes or 512 * self.max_faces + 65536)
 
     @property
     def scale_out(self) -> bool:

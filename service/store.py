@@ -106,11 +106,20 @@ class Store:
         doc = {"polygons": polygons, "finger_radius": finger_radius}
         self.blobs.put(self._geometry_key(object_id), orjson.dumps(doc))
 
-    def get_geometry(self, object_id: str) -> tuple[list[list[list[float]]], float]:
+    def put_mesh(self, object_id: str, canonical: dict) -> None:
+        """Store the canonical mesh of an object (``{"mesh": {"vertices", "faces"}, "finger_radius"}``, JSON)."""
+        self.blobs.put(self._geometry_key(object_id), orjson.dumps(canonical))
+
+    def get_object(self, object_id: str) -> dict:
+        """The stored geometry document: ``{"polygons", "finger_radius"}`` or ``{"mesh", "finger_radius"}``."""
         data = self.blobs.open(self._geometry_key(object_id))
         if data is None:
             raise FileNotFoundError(f"no geometry stored for object {object_id}")
-        doc = orjson.loads(bytes(data))
+        doc: dict = orjson.loads(bytes(data))
+        return doc
+
+    def get_geometry(self, object_id: str) -> tuple[list[list[list[float]]], float]:
+        doc = self.get_object(object_id)
         return doc["polygons"], float(doc["finger_radius"])
 
     def put_artifact(self, object_id: str, data: bytes) -> None:
@@ -127,7 +136,7 @@ class Store:
             raise FileNotFoundError(f"no artifact stored for object {object_id}")
         import solver
 
-        return self.cache.add(object_id, Loaded(solver.Analysis.from_bytes(buffer), buffer))
+        return self.cache.add(object_id, Loaded(solver.load_analysis(buffer), buffer))  # 2D or 3D, by its kind
 
     def evict(self, object_id: str) -> None:
         self.cache.evict(object_id)

@@ -16,6 +16,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 __all__ = ["compile_kernels", "compile_in_subprocess", "main"]
 
@@ -24,8 +25,9 @@ _U = [[[0.0, 0.0], [3.0, 0.0], [3.0, 1.0], [2.0, 1.0], [2.0, 0.4], [1.0, 0.4], [
 
 
 def compile_kernels() -> float:
-    """Run every kernel once — analysis with both maximal-cage methods, the artifact, queries — and return
-    the seconds it took (mostly compilation when numba's cache is cold)."""
+    """Run every kernel once — analysis with both maximal-cage methods, the artifact, queries; and, with the
+    [3d] extra, the analysis of a small mesh (the first example of the 3D viewer), its queries and a caging
+    region — and return the seconds it took (mostly compilation when numba's cache is cold)."""
     import numpy as np
 
     import solver
@@ -36,7 +38,28 @@ def compile_kernels() -> float:
         analysis = solver.analyze(_U, method=method)
         analysis.query(configs)
         solver.Analysis.from_bytes(analysis.to_bytes()).query(configs)
+    _compile_3d()
     return time.perf_counter() - started
+
+
+def _compile_3d() -> None:
+    """The 3D kernels, when the [3d] extra is installed (without it a service takes no meshes)."""
+    import json
+
+    import numpy as np
+
+    import solver
+
+    example = json.loads((Path(__file__).parent / "static" / "mesh-examples.json").read_text())[0]
+    try:
+        mesh = solver.mesh_from_json(example)
+        analysis = solver.analyze_mesh(mesh)
+    except solver.MissingDependencyError:
+        return
+    configs = np.array([[[0.0, 0.0, 0.2], [0.0, 0.0, -0.2]], [[-3.0, 0.0, 0.0], [3.0, 0.0, 0.0]]])
+    analysis.query(configs)
+    solver.load_analysis(analysis.to_bytes()).query(configs)
+    analysis.caging_region([0.0, 0.0, 0.2])
 
 
 def compile_in_subprocess(beat: Callable[[], None], interval: float) -> int:

@@ -92,7 +92,7 @@ def test_bad_configurations_and_missing_files(bottle: Path, tmp_path: Path) -> N
     missing = caging("query", str(bottle), str(tmp_path / "nope.json"))
     assert missing.returncode == 2 and "cannot read" in missing.stderr
     usage = caging("solve")
-    assert usage.returncode == 2 and "OBJECT.json" in usage.stderr
+    assert usage.returncode == 2 and "OBJECT" in usage.stderr
     for command in (["solve", str(bottle)], ["render", str(bottle)]):  # an output that cannot be written
         out = caging(*command, "-o", str(tmp_path / "no-such-dir" / "out"))
         assert out.returncode == 2 and out.stderr.count("\n") == 1, out.stderr

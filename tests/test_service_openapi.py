@@ -33,11 +33,17 @@ def test_spec_documents_every_route() -> None:
     assert set(spec["paths"]) >= {
         "/healthz", "/readyz", "/metrics", "/v1/objects", "/v1/objects/{object_id}",
         "/v1/objects/{object_id}/maximal-cages", "/v1/objects/{object_id}/minimal-cages",
-        "/v1/objects/{object_id}/queries",
+        "/v1/objects/{object_id}/queries", "/v1/objects/{object_id}/caging-region",
+        "/v1/objects/{object_id}/scene.glb",
     }  # fmt: skip
     query = spec["paths"]["/v1/objects/{object_id}/queries"]["post"]
-    assert query["requestBody"]["content"]["application/json"]["schema"]["title"] == "QueryIn"
+    bodies = query["requestBody"]["content"]["application/json"]["schema"]["oneOf"]
+    assert [b["title"] for b in bodies] == ["QueryIn", "MeshQueryIn"]
     assert {"401", "404", "409", "413", "422"} <= set(query["responses"])
+    upload = spec["paths"]["/v1/objects"]["post"]["requestBody"]["content"]
+    assert [b["title"] for b in upload["application/json"]["schema"]["oneOf"]] == ["ObjectIn", "MeshIn"]
+    for media_type in ("model/stl", "model/obj", "model/x-ply", "model/gltf-binary", "model/gltf+json"):
+        assert upload[media_type]["schema"] == {"type": "string", "format": "binary"}
 
 
 @pytest.fixture(scope="module")

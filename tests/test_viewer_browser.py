@@ -200,3 +200,50 @@ def test_api_docs_work_without_a_network(browser: Any, server: Server) -> None:
         assert refused == []
     finally:
         context.close()
+
+
+def test_mesh_viewer_shows_grasps_and_the_caging_region(browser: Any, server: Server) -> None:
+    """The 3D viewer (``/mesh.html``, three.js from the service): upload the biconcave disc, see its grasp drawn
+    and labelled with d⁺, click on the mesh in the upper dimple, see the caging region in the lower one — as the
+    solver computes them for the canonical mesh the service stores."""
+    example = json.loads((REPO / "service" / "static" / "mesh-examples.json").read_text())[0]
+    reference = solver.analyze(solver.mesh_from_json(solver.mesh_from_json({"mesh": example["mesh"]}).canonical_dict()))
+    context = browser.new_context(viewport={"width": 1280, "height": 880})
+    pg = context.new_page()
+    pg.set_default_timeout(20_000)
+    errors: list[str] = []
+    pg.on("pageerror", lambda e: errors.append(f"page error: {e}"))
+    try:
+        pg.goto(f"{server.url}/mesh.html")
+        pg.wait_for_selector("body[data-ready=true]")
+        pg.select_option("#example", label=example["name"])
+        pg.click("#load-example")
+        pg.click("#upload")
+        pg.wait_for_selector('#job-status[data-status="ready"]', timeout=60_000)
+        pg.wait_for_selector(".cage-label", state="attached")
+        labels = pg.eval_on_selector_all(
+            ".cage-label", "els => els.map(e => [+e.dataset.cageId, +e.dataset.dPlus, e.dataset.u, e.dataset.v])"
+        )
+        table = reference.maximal_cages
+        expected = [[c.cage_id, c.d_plus, list(c.grasp.u), list(c.grasp.v)] for c in table]
+        drawn = [[i, d, [float(x) for x in u.split(",")], [float(x) for x in v.split(",")]] for i, d, u, v in labels]
+        assert drawn == expected
+        assert pg.locator("#cage-list .maximal").count() == len(table) == 1
+        # click on the upper dimple's centre (the grasp's upper finger): finger 1 just above the surface
+        x, y, _ = pg.evaluate("p => window.meshViewer.project(p)", table.grasp_v[0].tolist())
+        pg.mouse.click(x, y)
+        pg.wait_for_selector('#region-info[data-state="ready"]')
+        u = [float(t) for t in (pg.get_attribute("#region-info", "data-u") or "").split(",")]
+        assert abs(u[0]) < 0.05 and abs(u[1]) < 0.05 and 0.1 < u[2] < 0.15
+        region = reference.caging_region(u)
+        assert len(region) > 0 and int(pg.get_attribute("#region-info", "data-cells") or -1) == len(region)
+        assert pg.get_attribute("#region-info", "data-cage-ids") == "0"
+        assert int(pg.get_attribute("#region-info", "data-faces") or 0) > 100
+        assert errors == []
+    except BaseException:
+        ARTIFACTS.mkdir(exist_ok=True)
+        pg.screenshot(path=str(ARTIFACTS / "mesh_viewer.png"), full_page=True)
+        Path(ARTIFACTS / "mesh_viewer.server.log").write_text(server.log())
+        raise
+    finally:
+        context.close()

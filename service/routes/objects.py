@@ -9,13 +9,15 @@ from fastapi import APIRouter, Depends, Query, Request, Response
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import StreamingResponse
 
-from service.catalog import DEFAULT_PAGE, CageQuery, Catalog
+from service.catalog import DEFAULT_PAGE, MESH_TYPES, CageQuery, Catalog
 from service.columnar import ARROW_STREAM
 from service.deps import JSON, CatalogDep, SettingsDep, read_body, require_api_key
 from service.errors import validation_error
 from service.schemas import (
     ErrorOut,
     MaximalCages,
+    MeshIn,
+    MeshQueryIn,
     MinimalCages,
     ObjectAccepted,
     ObjectIn,
@@ -61,11 +63,32 @@ _INLINE_BODY_BYTES = 64 * 1024
 _ON_COLLISION = ("report", "reject")
 
 
-def _body_openapi(model: type[Any]) -> dict[str, Any]:
-    """The spec of a JSON body that a route reads and validates itself."""
+def _flat_schema(model: type[Any]) -> dict[str, Any]:
+    """A model's JSON schema with its ``$defs`` inlined (the spec declares the bodies routes read themselves)."""
     schema = model.model_json_schema()
-    assert "$defs" not in schema, f"{model.__name__} must stay a flat schema to be inlined"
-    return {"required": True, "content": {_JSON: {"schema": schema}}}
+    defs = schema.pop("$defs", {})
+
+    def inline(node: Any) -> Any:
+        if isinstance(node, dict):
+            ref = node.get("$ref", "")
+            if ref.startswith("#/$defs/"):
+                return inline(defs[ref.removeprefix("#/$defs/")])
+            return {k: inline(v) for k, v in node.items()}
+        if isinstance(node, list):
+            return [inline(v) for v in node]
+        return node
+
+    return dict(inline(schema))
+
+
+def _body_openapi(*models: type[Any], files: tuple[str, ...] = ()) -> dict[str, Any]:
+    """The spec of a JSON body that a route reads and validates itself (one of ``models``), and of the binary
+    file types it also takes."""
+    schemas = [_flat_schema(m) for m in models]
+    content: dict[str, Any] = {_JSON: {"schema": schemas[0] if len(schemas) == 1 else {"oneOf": schemas}}}
+    for media_type in files:
+        content[media_type] = {"schema": {"type": "string", "format": "binary"}}
+    return {"required": True, "content": content}
 
 
 def _query_openapi() -> dict[str, Any]:
@@ -84,7 +107,7 @@ def _query_openapi() -> dict[str, Any]:
             },
         ],
         "security": [{"APIKeyHeader": []}],
-        "requestBody": _body_openapi(QueryIn),
+        "requestBody": _body_openapi(QueryIn, MeshQueryIn),
     }
 
 
@@ -99,8 +122,11 @@ def _status(record: ObjectRecord) -> ObjectStatus:
             "status": record.state,
             "progress": record.progress,
             "stage": record.stage,
+            "kind": record.kind,
             "n_vertices": record.n_vertices,
-            "n_polygons": record.n_polygons,
+            "n_polygons": record.n_polygons if record.kind == "polygons" else None,
+            "n_faces": record.n_faces if record.kind == "mesh" else None,
+            "n_bodies": record.n_bodies if record.kind == "mesh" else None,
             "finger_radius": record.finger_radius,
             "attempts": record.attempts,
             "error": record.error,
@@ -117,7 +143,9 @@ def _status(record: ObjectRecord) -> ObjectStatus:
     openapi_extra=_query_openapi(),
 )
 async def query_object(request: Request) -> Response:
-    """d+ / d- and cage membership for a batch of configurations ``[[ux, uy], [vx, vy]]``, in request order."""
+    """d+ / d- and cage membership for a batch of configurations ``[[ux, uy], [vx, vy]]`` (a mesh:
+    ``[[ux, uy, uz], [vx, vy, vz]]``; points of the other dimension are a 422 naming them), in request order.
+    For a mesh, stretch is not computed: ``d_minus`` and ``minimal_cage_id`` are null, ``stretch_caged`` false."""
     await require_api_key(request, request.headers.get("x-api-key"))
     on_collision = request.query_params.get("on_collision", "report")
     if on_collision not in _ON_COLLISION:
@@ -145,17 +173,23 @@ async def query_object(request: Request) -> Response:
         **_BAD_BODY,
         **_UNAVAILABLE,
     },
-    openapi_extra={"requestBody": _body_openapi(ObjectIn)},
+    openapi_extra={"requestBody": _body_openapi(ObjectIn, MeshIn, files=tuple(MESH_TYPES))},
 )
 async def create_object(
     request: Request, response: Response, catalog: CatalogDep, settings: SettingsDep
 ) -> ObjectAccepted:
     """Upload an object; its id is the hash of its canonical geometry, radius and the solver's format version.
 
-    A body larger than any valid object can be (``object_body_limit``) is refused before it is parsed."""
-    _, body = await read_body(request, max_bytes=settings.object_body_limit)
+    JSON: polygons ``{"polygons", "finger_radius"}`` or a mesh ``{"mesh": {"vertices", "faces"},
+    "finger_radius"}``; or a mesh file (``model/stl``, ``model/obj``, ``model/x-ply``, ``model/gltf-binary``,
+    ``model/gltf+json`` with embedded buffers): the same mesh in any form has the same id. A body larger than
+    any valid object can be (``object_body_limit``, ``mesh_body_limit`` for files) is refused before it is
+    parsed; invalid meshes are a 422 naming the face, edge or vertex."""
+    header = (request.headers.get("content-type") or _JSON).split(";", 1)[0].strip().lower()
+    limit = settings.mesh_body_limit if header in MESH_TYPES else settings.object_body_limit
+    media_type, body = await read_body(request, accepted=(_JSON, *MESH_TYPES), max_bytes=limit)
     # Parsing, validating and hashing a large object takes a while: never on the event loop.
-    record = await run_in_threadpool(catalog.submit_json, body)
+    record = await run_in_threadpool(catalog.submit_upload, media_type, body)
     response.headers["Location"] = _location(record.object_id)
     if record.state == "ready":
         response.status_code = 200

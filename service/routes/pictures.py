@@ -1,8 +1,11 @@
-"""Pictures: ``GET /v1/objects/{id}/render.svg``, ``GET /v1/objects/{id}/caging-region``, and the viewer at ``/``.
+"""Pictures: ``GET /v1/objects/{id}/render.svg``, ``/caging-region``, ``/scene.glb``, and the viewers at ``/``
+and ``/mesh.html``.
 
-The two API routes read a ready object's analysis from the catalog and call the solver's ``render`` and
-``region`` modules; the viewer is the static page in ``service/static`` (no build step), which talks to the
-API like any other client.
+The API routes read a ready object's analysis from the catalog and call the solver's ``render`` and ``region``
+modules (2D) or ``scene3d`` and ``region3d`` (meshes); the viewers are the static pages in ``service/static``
+(no build step; the 3D one runs three.js, vendored under ``static/vendor/three``), which talk to the API like
+any other client. Pictures other than the default SVG are cached per loaded object under a key of their
+(bounded) parameters, at most ``_CACHED_PICTURES`` of them.
 """
 
 from __future__ import annotations
@@ -11,7 +14,7 @@ import math
 from pathlib import Path
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Depends, Query, Response
+from fastapi import APIRouter, Depends, Query, Request, Response
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import FileResponse
 
@@ -26,9 +29,17 @@ from solver.render import render_svg
 __all__ = ["router", "STATIC_DIR"]
 
 STATIC_DIR = Path(__file__).resolve().parent.parent / "static"
+VENDOR_DIR = STATIC_DIR / "vendor"
 _STATIC_TYPES = {".html": "text/html", ".js": "text/javascript", ".css": "text/css", ".json": "application/json"}
 _SVG = "image/svg+xml"
+_GLB = "model/gltf-binary"
+_STL = "model/stl"
+_JSON = "application/json"
 _DEFAULT_SVG = "render.svg"  # the key of the default picture in the loaded object's cache
+_CACHED_PICTURES = 16  # other pictures kept per loaded object (the oldest dropped first)
+#: Ball tessellation of exported caging regions, relative to the mesh's bounding-box diagonal.
+DEFAULT_TOLERANCE, MIN_TOLERANCE, MAX_TOLERANCE = 1e-3, 1e-3, 0.1
+MAX_TOP = 100
 
 router = APIRouter()
 
@@ -41,12 +52,29 @@ _RESPONSES: dict[int | str, dict[str, Any]] = {
 }
 _Auth = [Depends(require_api_key)]
 
+_NUMBER = r"\s*[-+0-9.eE]+\s*"
 UQuery = Annotated[
     str,
     Query(
-        description="the first finger, as `x,y`",
-        pattern=r"^\s*[-+0-9.eE]+\s*,\s*[-+0-9.eE]+\s*$",
+        description="the first finger, as `x,y` (a mesh: `x,y,z`)",
+        pattern=rf"^{_NUMBER},{_NUMBER}(,{_NUMBER})?$",
         examples=["0.9,0.5"],
+    ),
+]
+U3Query = Annotated[
+    str | None,
+    Query(
+        description="also the caging region of the second finger for the first at `x,y,z`",
+        pattern=rf"^{_NUMBER},{_NUMBER},{_NUMBER}$",
+        examples=["0,0,0.3"],
+    ),
+]
+ToleranceQuery = Annotated[
+    float,
+    Query(
+        ge=MIN_TOLERANCE,
+        le=MAX_TOLERANCE,
+        description="meshes: the balls' surfaces lie within this fraction of the mesh's diagonal of the exact balls",
     ),
 ]
 ResolutionQuery = Annotated[
@@ -55,18 +83,48 @@ ResolutionQuery = Annotated[
 ]
 
 
-def _point(text: str) -> tuple[float, float]:
-    """``"x,y"`` as a finite point; a 422 naming ``u`` otherwise."""
+def _point(text: str, dim: int = 2) -> tuple[float, ...]:
+    """``"x,y"`` (``"x,y,z"`` for ``dim`` 3) as a finite point; a 422 naming ``u`` otherwise."""
     try:
-        x, y = (float(t) for t in text.split(","))
+        p = tuple(float(t) for t in text.split(","))
     except ValueError:
-        x = y = math.nan
-    if not (math.isfinite(x) and math.isfinite(y)):
-        raise ApiError(422, "invalid_configuration", f"u must be two finite numbers x,y, got {text!r}", index=None)
-    return x, y
+        p = ()
+    if len(p) != dim or not all(math.isfinite(x) for x in p):
+        shape = "x,y" if dim == 2 else "x,y,z"
+        what = "a mesh" if dim == 3 else "polygons"
+        raise ApiError(
+            422, "invalid_configuration", f"u must be {dim} finite numbers {shape} for {what}, got {text!r}", index=None
+        )
+    return p
 
 
-def _region(analysis: Any, u: tuple[float, float], resolution: int, max_points: int, exact: bool) -> Any:
+def _remember(loaded: Any, key: str, make: Any) -> bytes:
+    """A picture from the loaded object's cache, or ``make()`` kept there (at most ``_CACHED_PICTURES``)."""
+    data = loaded.rendered.get(key)
+    if data is None:
+        data = make()
+        kept = [k for k in loaded.rendered if k != _DEFAULT_SVG]
+        for old in kept[: max(0, len(kept) + 1 - _CACHED_PICTURES)]:
+            loaded.rendered.pop(old, None)
+        loaded.rendered[key] = data
+    return bytes(data)
+
+
+def _unsupported(message: str) -> ApiError:
+    return ApiError(422, "unsupported", message)
+
+
+def _region_type(accept: str | None) -> str:
+    """The media type of a mesh's caging region: the first of GLB, STL and JSON that ``Accept`` names (GLB
+    when it names none)."""
+    for part in (accept or "").split(","):
+        t = part.split(";")[0].strip().lower()
+        if t in (_GLB, _STL, _JSON):
+            return t
+    return _GLB
+
+
+def _region(analysis: Any, u: tuple[float, ...], resolution: int, max_points: int, exact: bool) -> Any:
     if resolution * resolution > max_points:
         raise ApiError(
             422,
@@ -105,6 +163,8 @@ async def render_object(
     d⁺, each minimal cage as its stretch grasp labelled with d⁻, and optionally the caging region of the
     second finger for a first finger at ``u``. Elements carry ids, classes and data- attributes."""
     loaded = catalog.ready(object_id)
+    if loaded.analysis.dim == 3:
+        raise _unsupported("render.svg draws planar objects: the picture of a mesh is its scene.glb")
     default = maximal and minimal and labels and width == 720 and u is None
     if default and _DEFAULT_SVG in loaded.rendered:
         return Response(loaded.rendered[_DEFAULT_SVG], media_type=_SVG)
@@ -125,28 +185,112 @@ async def render_object(
     return Response(data, media_type=_SVG)
 
 
-@router.get("/v1/objects/{object_id}/caging-region", tags=["pictures"], dependencies=_Auth, responses=_RESPONSES)
+_REGION_CONTENT = {
+    _JSON: {"description": "polygons: the raster and traced regions; a mesh: the cells, their d⁺ and the mesh"},
+    _GLB: {"schema": {"type": "string", "format": "binary"}, "description": "a mesh's region as binary glTF"},
+    _STL: {"schema": {"type": "string", "format": "binary"}, "description": "a mesh's region as binary STL"},
+}
+
+
+@router.get(
+    "/v1/objects/{object_id}/caging-region",
+    tags=["pictures"],
+    dependencies=_Auth,
+    responses={200: {"content": _REGION_CONTENT, "description": "The caging region"}, **_RESPONSES},
+)
 async def object_caging_region(
     object_id: str,
     u: UQuery,
+    request: Request,
     catalog: CatalogDep,
     settings: SettingsDep,
     resolution: ResolutionQuery = DEFAULT_RESOLUTION,
     raster: Annotated[bool, Query(description="include the per-point raster arrays")] = True,
     exact: Annotated[bool, Query(description="include the exact squeeze region (convex method)")] = True,
+    tolerance: ToleranceQuery = DEFAULT_TOLERANCE,
 ) -> Response:
-    """The caging region of the second finger for the first finger at ``u``: a raster of exact per-point
-    answers over the object's surroundings (``grid``, ``raster``), the squeeze- and stretch-caged cells
-    traced into polygons with their d⁺ / d⁻ and cage (``squeeze``, ``stretch``), and, for the convex
-    method, the exact squeeze region (``exact_squeeze``, arcs within ``arc_tolerance``)."""
-    point = _point(u)
+    """The caging region of the second finger for the first finger at ``u``.
+
+    Polygons (``u=x,y``, JSON): a raster of exact per-point answers over the object's surroundings (``grid``,
+    ``raster``), the squeeze- and stretch-caged cells traced into polygons with their d⁺ / d⁻ and cage
+    (``squeeze``, ``stretch``), and, for the convex method, the exact squeeze region (``exact_squeeze``, arcs
+    within ``arc_tolerance``).
+
+    A mesh (``u=x,y,z``): the exact squeeze region, the union over convex cells B of B ∩ ball(u, d⁺_B), as a
+    closed triangle mesh (balls within ``tolerance`` × the diagonal): ``model/gltf-binary`` (the default) or
+    ``model/stl`` by ``Accept``; ``application/json`` gives ``{"u", "first_cell", "cells": [{"cell", "d_plus",
+    "cage_id"}], "tolerance", "mesh": {"vertices", "faces"}}``. An empty region is a mesh without faces."""
     loaded = catalog.ready(object_id)
+    analysis = loaded.analysis
+    if analysis.dim == 2:
+        point = _point(u)
 
-    def compute() -> bytes:
-        region = _region(loaded.analysis, point, resolution, settings.max_batch, exact)
-        return dumps(region.to_dict(raster=raster))
+        def compute() -> bytes:
+            region = _region(analysis, point, resolution, settings.max_batch, exact)
+            return dumps(region.to_dict(raster=raster))
 
-    return Response(await run_in_threadpool(compute), media_type="application/json")
+        return Response(await run_in_threadpool(compute), media_type=_JSON)
+    point = _point(u, 3)
+    media_type = _region_type(request.headers.get("accept"))
+    key = f"caging-region:{media_type}:{point!r}:{tolerance!r}"
+
+    def mesh_region() -> bytes:
+        try:
+            region = analysis.caging_region(point)
+        except solver.InvalidConfigurationError as exc:
+            raise solver_error(exc) from None
+        V, F = region.to_mesh(tolerance=tolerance * analysis.mesh.scale)
+        if media_type == _JSON:
+            cells = [
+                {"cell": c, "d_plus": d, "cage_id": i}
+                for c, d, i in zip(region.cells.tolist(), region.d_plus.tolist(), region.cage_id.tolist(), strict=True)
+            ]
+            doc = {
+                "u": list(point), "first_cell": region.first_cell, "cells": cells, "tolerance": tolerance,
+                "mesh": {"vertices": V, "faces": F},
+            }  # fmt: skip
+            return dumps(doc)
+        return solver.mesh_file(V, F, "stl" if media_type == _STL else "glb")
+
+    data = await run_in_threadpool(_remember, loaded, key, mesh_region)
+    return Response(data, media_type=media_type)
+
+
+@router.get(
+    "/v1/objects/{object_id}/scene.glb",
+    tags=["pictures"],
+    dependencies=_Auth,
+    response_class=Response,
+    responses={
+        200: {"content": {_GLB: {"schema": {"type": "string", "format": "binary"}}}, "description": "glTF binary"},
+        **_RESPONSES,
+    },
+)
+async def object_scene(
+    object_id: str,
+    catalog: CatalogDep,
+    top: Annotated[int, Query(ge=0, le=MAX_TOP, description="draw the grasps of this many strongest cages")] = 10,
+    u: U3Query = None,
+    tolerance: ToleranceQuery = DEFAULT_TOLERANCE,
+) -> Response:
+    """A glTF 2.0 scene (GLB) of a ready mesh: the mesh (node ``object``), each of the ``top`` strongest
+    maximal cages' grasp as a segment and two points (nodes ``cage {id} grasp`` / ``cage {id} fingers``, their
+    ``extras`` holding ``cage_id``, ``d_plus``, ``margin``, ``separation``, ``u``, ``v``) and, with ``u``, the
+    caging region of the second finger for the first at ``u`` as a translucent mesh (node ``caging region``)."""
+    loaded = catalog.ready(object_id)
+    analysis = loaded.analysis
+    if analysis.dim == 2:
+        raise _unsupported("scene.glb draws meshes: the picture of polygons is their render.svg")
+    point = _point(u, 3) if u is not None else None
+    key = f"scene.glb:{top}:{point!r}:{tolerance!r}"
+
+    def scene() -> bytes:
+        try:
+            return solver.render_gltf(analysis, top=top, u=point, tolerance=tolerance * analysis.mesh.scale)
+        except solver.InvalidConfigurationError as exc:
+            raise solver_error(exc) from None
+
+    return Response(await run_in_threadpool(_remember, loaded, key, scene), media_type=_GLB)
 
 
 # --- the viewer ----------------------------------------------------------------------------------------
@@ -158,6 +302,12 @@ async def viewer() -> FileResponse:
     return FileResponse(STATIC_DIR / "index.html", media_type="text/html")
 
 
+@router.get("/mesh.html", include_in_schema=False)
+async def mesh_viewer() -> FileResponse:
+    """The 3D viewer page."""
+    return FileResponse(STATIC_DIR / "mesh.html", media_type="text/html")
+
+
 @router.get("/static/{name}", include_in_schema=False)
 async def static_file(name: str) -> FileResponse:
     """The viewer's files: only those in ``service/static`` with a known type, by name."""
@@ -166,3 +316,13 @@ async def static_file(name: str) -> FileResponse:
     if kind is None or "/" in name or name.startswith(".") or not path.is_file():
         raise ApiError(404, "not_found", f"no file {name!r}")
     return FileResponse(path, media_type=kind)
+
+
+@router.get("/static/vendor/{path:path}", include_in_schema=False)
+async def vendor_file(path: str) -> FileResponse:
+    """Vendored libraries (three.js): files below ``service/static/vendor`` with a known type, nothing outside."""
+    target = (VENDOR_DIR / path).resolve()
+    kind = _STATIC_TYPES.get(target.suffix)
+    if kind is None or not target.is_relative_to(VENDOR_DIR) or not target.is_file():
+        raise ApiError(404, "not_found", f"no file {path!r}")
+    return FileResponse(target, media_type=kind, headers={"Cache-Control": "public, max-age=86400"})
