@@ -63,7 +63,8 @@ def _configs(n: int, seed: int = 0) -> np.ndarray:
 
 
 @contextmanager
-def _service(url: str | None) -> Iterator[str]:
+def _service(url: str | None, settings: dict[str, str] | None = None) -> Iterator[str]:
+    """The service at ``url``, or one started here (with ``settings``: more CAGING_* variables) and stopped."""
     if url is not None:
         host = urllib.parse.urlsplit(url).hostname or ""
         if host != "localhost" and not ipaddress.ip_address(host).is_loopback:
@@ -76,6 +77,7 @@ def _service(url: str | None) -> Iterator[str]:
     data = tempfile.mkdtemp(prefix="caging-bench-")
     env = {k: v for k, v in os.environ.items() if not k.startswith("CAGING_")}
     env.update(CAGING_PORT=str(port), CAGING_DATA_DIR=data, CAGING_LOG_LEVEL="warning", CAGING_MAX_BATCH="20000")
+    env.update(settings or {})
     log = open(Path(data) / "serve.log", "wb")  # noqa: SIM115
     proc = subprocess.Popen(
         [sys.executable, "-m", "service.cli", "serve"], cwd=REPO, env=env, stdout=log, stderr=subprocess.STDOUT,
