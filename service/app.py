@@ -210,7 +210,7 @@ def _compile_kernels(app: FastAPI) -> None:
     from service.warmup import compile_kernels
 
     try:
-        seconds = compile_kernels()
+        seconds = compile_kernels(meshes=app.state.settings.warmup_3d)
         log.info("solver kernels ready in %.2fs", seconds)
         app.state.kernels = "ok"
     except Exception as exc:  # the kernels then compile on first use

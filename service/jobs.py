@@ -377,7 +377,7 @@ def run_worker(settings: Settings, *, startup_reap: bool = False, parent_pid: in
     jobs.consumer_id = f"{_HOST}:{os.getpid()}:{uuid.uuid4().hex[:8]}"
     lease = _Lease(jobs, settings.workers)
     interval = min(1.0, settings.lease_timeout / 4)
-    compile_in_subprocess(lambda: lease.renew("compiling"), interval)
+    compile_in_subprocess(lambda: lease.renew("compiling"), interval, meshes=settings.warmup_3d)
     if startup_reap:
         requeued = jobs.reap(dead_before=time.time(), leases=False)
         log.info("start-up: re-enqueued %d unfinished job(s)", len(requeued))

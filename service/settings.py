@@ -57,6 +57,7 @@ class Settings(BaseSettings):
     retry_after: int = Field(default=1, ge=1)
     cache_size: int = Field(default=32, ge=1)
     cache_revalidate: float = Field(default=1.0, ge=0)
+    warmup_3d: bool = True  # also compile (or load) the 3D kernels before saying ready, with the [3d] extra
     log_level: Literal["critical", "error", "warning", "info", "debug"] = "info"
     access_log: bool = False
 

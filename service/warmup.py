@@ -24,10 +24,11 @@ __all__ = ["compile_kernels", "compile_in_subprocess", "main"]
 _U = [[[0.0, 0.0], [3.0, 0.0], [3.0, 1.0], [2.0, 1.0], [2.0, 0.4], [1.0, 0.4], [1.0, 1.0], [0.0, 1.0]]]
 
 
-def compile_kernels() -> float:
+def compile_kernels(meshes: bool = True) -> float:
     """Run every kernel once — analysis with both maximal-cage methods, the artifact, queries; and, with the
     [3d] extra, the analysis of a small mesh (the first example of the 3D viewer), its queries and a caging
-    region — and return the seconds it took (mostly compilation when numba's cache is cold)."""
+    region (unless ``meshes`` is False: ``CAGING_WARMUP_3D=false``) — and return the seconds it took (mostly
+    compilation when numba's cache is cold; loading the 3D kernels from a warm cache takes about 1.5 s)."""
     import numpy as np
 
     import solver
@@ -38,7 +39,8 @@ def compile_kernels() -> float:
         analysis = solver.analyze(_U, method=method)
         analysis.query(configs)
         solver.Analysis.from_bytes(analysis.to_bytes()).query(configs)
-    _compile_3d()
+    if meshes:
+        _compile_3d()
     return time.perf_counter() - started
 
 
@@ -50,25 +52,29 @@ def _compile_3d() -> None:
 
     import solver
 
-    example = json.loads((Path(__file__).parent / "static" / "mesh-examples.json").read_text())[0]
-    try:
-        mesh = solver.mesh_from_json(example)
-        analysis = solver.analyze_mesh(mesh)
-    except solver.MissingDependencyError:
+    try:  # without the extra, compiling the mesh validation's kernels would be time lost
+        import manifold3d  # noqa: F401
+        import tetgen  # noqa: F401
+        import trimesh  # noqa: F401
+    except ImportError:
         return
+    example = json.loads((Path(__file__).parent / "static" / "mesh-examples.json").read_text())[0]
+    analysis = solver.analyze_mesh(solver.mesh_from_json(example))
     configs = np.array([[[0.0, 0.0, 0.2], [0.0, 0.0, -0.2]], [[-3.0, 0.0, 0.0], [3.0, 0.0, 0.0]]])
     analysis.query(configs)
     solver.load_analysis(analysis.to_bytes()).query(configs)
     analysis.caging_region([0.0, 0.0, 0.2])
 
 
-def compile_in_subprocess(beat: Callable[[], None], interval: float) -> int:
-    """Run ``compile_kernels`` in a child process, calling ``beat`` every ``interval`` seconds until it ends.
+def compile_in_subprocess(beat: Callable[[], None], interval: float, meshes: bool = True) -> int:
+    """Run ``compile_kernels(meshes)`` in a child process, calling ``beat`` every ``interval`` seconds until it
+    ends.
 
     A child, so that the caller (a consumer about to fork its workers) starts no threading layer of its
     own. Returns the child's exit status (a failure is logged by the child and only costs the cache).
     """
-    child = subprocess.Popen([sys.executable, "-m", "service.warmup", "--quiet", "--parent-pid", str(os.getpid())])
+    cmd = [sys.executable, "-m", "service.warmup", "--quiet", "--parent-pid", str(os.getpid())]
+    child = subprocess.Popen(cmd if meshes else [*cmd, "--no-meshes"])
     while True:
         beat()
         try:
@@ -81,12 +87,13 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m service.warmup", description=__doc__.split("\n")[0])
     parser.add_argument("--quiet", action="store_true", help="print nothing")
     parser.add_argument("--parent-pid", type=int, help="exit when this process exits")
+    parser.add_argument("--no-meshes", action="store_true", help="leave the 3D kernels to their first use")
     args = parser.parse_args(argv)
     if args.parent_pid is not None:
         from service.taskqueue import die_with_parent
 
         die_with_parent(signal.SIGKILL, args.parent_pid)
-    seconds = compile_kernels()
+    seconds = compile_kernels(meshes=not args.no_meshes)
     if not args.quiet:
         print(f"solver kernels ready in {seconds:.1f}s")
     return 0

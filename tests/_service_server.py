@@ -84,6 +84,7 @@ class Process:
             **inherited,
             "CAGING_DATA_DIR": str(data_dir),
             "CAGING_LOG_LEVEL": "info",
+            "CAGING_WARMUP_3D": "false",  # servers of 2D tests: the 3D kernels load on first use (mesh tests: on)
             "PYTHONUNBUFFERED": "1",
             **(env or {}),
         }

@@ -72,7 +72,8 @@ def _files(example: dict[str, Any]) -> dict[str, tuple[bytes, str]]:
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory: pytest.TempPathFactory):
-    env = {"CAGING_WORKERS": "1", "CAGING_MAX_FACES": str(MAX_FACES), "CAGING_MAX_MESH_BYTES": str(MAX_MESH_BYTES)}
+    env = {"CAGING_WORKERS": "1", "CAGING_MAX_FACES": str(MAX_FACES), "CAGING_MAX_MESH_BYTES": str(MAX_MESH_BYTES),
+           "CAGING_WARMUP_3D": "true"}  # fmt: skip
     srv = Server(tmp_path_factory.mktemp("mesh"), env).start()
     yield srv
     srv.stop()
