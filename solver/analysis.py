@@ -13,7 +13,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, fields
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -22,6 +22,10 @@ from .cages import MaximalCage, MinimalCage
 from .errors import ArtifactError, InvalidConfigurationError
 from .geometry import DEFAULT_MAX_VERTICES, CagingObject, make_object
 from .predicates import EdgeGrid, build_edge_grid, strictly_inside
+
+if TYPE_CHECKING:
+    from .paths import PathCheckResult
+    from .plan import PathPlan
 
 __all__ = ["Analysis", "QueryResult", "analyze", "FORMAT_VERSION", "METHODS"]
 
@@ -137,6 +141,28 @@ class Analysis:
             d_minus[free], min_id[free] = self.stretch.query(self.grid, Uf, Vf)
         # caged exactly when a cage holds the configuration (the models answer d = w where the id is -1)
         return QueryResult(w, hit, d_plus, max_id >= 0, max_id, d_minus, min_id >= 0, min_id)
+
+    def check_paths(self, paths: Any, offsets: Any = None) -> PathCheckResult:
+        """Exact verdicts for motions: does each path of waypoints keep the object caged the whole way?
+
+        ``paths``: a list of (K_i, 2, 2) waypoint arrays ``[[[ux, uy], [vx, vy]], ...]`` (between consecutive
+        waypoints both fingers move linearly with one parameter t ∈ [0, 1]), a (P, K, 2, 2) array, or one flat
+        (S, 2, 2) array with ``offsets`` (P + 1,). Returns per path ``collision_free`` and, per analysed problem,
+        ``caged_throughout``, the cage, the first violation (segment, t, u, v, reason) and the least margin
+        with where it occurs — exact, not sampled (:mod:`solver.paths`). Malformed input raises
+        :class:`InvalidConfigurationError` naming the path and the waypoint.
+        """
+        from .paths import check_paths
+
+        return check_paths(self, paths, offsets)
+
+    def plan_path(self, start: Any, goal: Any, problem: str = "squeeze") -> PathPlan:
+        """A collision-free path from ``start`` to ``goal`` (each [[ux, uy], [vx, vy]]) that keeps the object
+        caged throughout, with the largest margin, checked by :meth:`check_paths` — or the reason there is none
+        (:mod:`solver.plan`). ``problem`` is ``"squeeze"`` (maximal cages) or ``"stretch"`` (minimal cages)."""
+        from .plan import plan_path
+
+        return plan_path(self, start, goal, problem)
 
     # --- (de)serialisation ------------------------------------------------------------------------------
 

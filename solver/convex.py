@@ -100,15 +100,23 @@ class ConvexSqueeze:
         )  # fmt: skip
         return out
 
-    def query(self, grid: EdgeGrid, U: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """d⁺ and the maximal cage id of configurations not in collision."""
+    def pieces(self, grid: EdgeGrid, U: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The piece R_A × R_B of each configuration, whatever its separation: (δ_AB, cage id or -1).
+
+        d⁺ = max(w, δ_AB) on the whole piece (VII.1); the configuration is squeeze-caged exactly when w < δ_AB
+        and the piece belongs to a cage (:meth:`query`).
+        """
         A = self.locate(U)
         B = self.locate(V)
         idx = _tri(np.minimum(A, B), np.maximum(A, B), self.n_cells)
+        return self.delta[idx], self.cage_of[idx]
+
+    def query(self, grid: EdgeGrid, U: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """d⁺ and the maximal cage id of configurations not in collision."""
+        d, cage = self.pieces(grid, U, V)
         w = np.hypot(U[:, 0] - V[:, 0], U[:, 1] - V[:, 1])
-        d = self.delta[idx]
-        caged = (w < d) & (self.cage_of[idx] >= 0)
-        return np.where(caged, d, w), np.where(caged, self.cage_of[idx], -1)
+        caged = (w < d) & (cage >= 0)
+        return np.where(caged, d, w), np.where(caged, cage, -1)
 
     def squeeze_cells_for(self, u: tuple[float, float]) -> list[tuple[np.ndarray, float, int]]:
         """For a first finger at u: every cell B with δ of the piece (cell(u), B) and its cage id.

@@ -53,12 +53,21 @@ class LimitExceededError(InvalidObjectError):
 
 
 class InvalidConfigurationError(CagingError, ValueError):
-    """Query configurations are malformed (wrong shape, NaN or infinite coordinates)."""
+    """Query configurations or paths are malformed (wrong shape, NaN or infinite coordinates).
 
-    def __init__(self, reason: str, index: int | None = None) -> None:
+    ``index`` is the configuration's index in a query; for paths, ``path`` and ``waypoint`` say where.
+    """
+
+    def __init__(
+        self, reason: str, index: int | None = None, *, path: int | None = None, waypoint: int | None = None
+    ) -> None:
         self.reason = reason
         self.index = index
-        super().__init__(f"configuration {index}: {reason}" if index is not None else reason)
+        self.path = path
+        self.waypoint = waypoint
+        parts = (("configuration", index), ("path", path), ("waypoint", waypoint))
+        where = [f"{k} {v}" for k, v in parts if v is not None]
+        super().__init__(f"{', '.join(where)}: {reason}" if where else reason)
 
 
 class ArtifactError(CagingError, ValueError):

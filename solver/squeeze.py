@@ -47,7 +47,6 @@ from .predicates import (
     EdgeGrid,
     _enters_at_vertex,
     closest_point_on_segment,
-    first_entry,
     first_entry_kernel,
     point_segment_distance,
     segment_segment_distance,
@@ -524,6 +523,79 @@ def _closest_pairs(V, nxt, edges, tol, out):
                 out[r, 4] = d
 
 
+# ------------------------------------------------------------------------------------------- queries
+def _grid_tuple(grid: EdgeGrid) -> tuple:
+    return (
+        grid.vertices, grid.nxt, grid.prv, grid.origin, grid.h, grid.nx, grid.ny, grid.cell_start,
+        grid.cell_edges, grid.tol,
+    )  # fmt: skip
+
+
+@_jit
+def _lookup(cell, cell_cage, critical, x, y):
+    """(δ, cage) of the caging piece {x, y}, or (-inf, -1) when it is not one."""
+    p = _tri(x, y)
+    k = np.searchsorted(cell, p)
+    if k < cell.shape[0] and cell[k] == p:
+        c = cell_cage[k]
+        return critical[c], np.int64(c)
+    return -math.inf, np.int64(-1)
+
+
+@_jit
+def _other_edge(V, nxt, prv, tol, e, hx, hy):
+    """The other edge at the vertex a squeeze ended on (``e`` itself when it ended inside the edge)."""
+    if math.hypot(hx - V[e, 0], hy - V[e, 1]) <= 4 * tol:
+        return prv[e]
+    f = nxt[e]
+    if math.hypot(hx - V[f, 0], hy - V[f, 1]) <= 4 * tol:
+        return f
+    return e
+
+
+@_jit
+def squeeze_piece(V, nxt, prv, lo, h, nx, ny, cell_start, cell_edges, tol, cell, cell_cage, critical, ux, uy, vx, vy):
+    """Squeeze one configuration (thesis V.5): u toward v and v toward u by two first-entry ray shots.
+
+    Returns (δ, cage, ei, ai, ej, aj): the critical value and cage of the caging piece it lands on ((-inf, -1)
+    for none, or when the fingers see each other), and the edges it lands on (-1 without a squeeze); a squeeze
+    that ends on a vertex lies in the cells of both edges there, ``ai``/``aj`` (else equal to ``ei``/``ej``),
+    and the larger δ of the looked-up pieces wins.
+    """
+    dx, dy = vx - ux, vy - uy
+    w = math.hypot(dx, dy)
+    none = np.int64(-1)
+    if w <= tol or cell.shape[0] == 0:
+        return -math.inf, none, none, none, none, none
+    dx, dy = dx / w, dy / w
+    ei, ti = first_entry_kernel(V, nxt, prv, lo, h, nx, ny, cell_start, cell_edges, tol, ux, uy, dx, dy, -tol, w, -1)
+    if ei < 0 or ti >= w - tol:
+        return -math.inf, none, none, none, none, none
+    ej, tj = first_entry_kernel(V, nxt, prv, lo, h, nx, ny, cell_start, cell_edges, tol, vx, vy, -dx, -dy, -tol, w, -1)
+    if ej < 0:
+        return -math.inf, none, none, none, none, none
+    ai = _other_edge(V, nxt, prv, tol, ei, ux + ti * dx, uy + ti * dy)
+    aj = _other_edge(V, nxt, prv, tol, ej, vx - tj * dx, vy - tj * dy)
+    best_d, best_c = -math.inf, none
+    for x in (ei, ai):
+        for y in (ej, aj):
+            d, c = _lookup(cell, cell_cage, critical, x, y)
+            if d > best_d:
+                best_d, best_c = d, c
+    return best_d, best_c, np.int64(ei), np.int64(ai), np.int64(ej), np.int64(aj)
+
+
+@_pjit
+def _pieces_many(V, nxt, prv, lo, h, nx, ny, cell_start, cell_edges, tol, cell, cell_cage, critical, U, W, crit, cage):
+    for k in nb.prange(U.shape[0]):
+        d, c, _, _, _, _ = squeeze_piece(
+            V, nxt, prv, lo, h, nx, ny, cell_start, cell_edges, tol, cell, cell_cage, critical,
+            U[k, 0], U[k, 1], W[k, 0], W[k, 1],
+        )  # fmt: skip
+        crit[k] = d
+        cage[k] = c
+
+
 # -------------------------------------------------------------------------------------------- model
 class EdgePairSqueeze:
     """The edge-pair squeeze model (thesis Ch. IV–V): the caging edge pairs, their cages, the cages.
@@ -655,51 +727,33 @@ class EdgePairSqueeze:
         return cls(n, cell, cage_of.astype(np.int32), cages, transitions, timings, stats)  # type: ignore[arg-type]
 
     # ------------------------------------------------------------------------------------- query
+    def pieces(self, grid: EdgeGrid, U: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The piece each configuration squeezes to (thesis V.5), whatever its separation: (δ, cage id).
+
+        δ is the critical value of the caging piece the squeeze lands on (its cage's d⁺), -inf where it lands
+        on no caging piece or the fingers see each other (no squeeze); the cage id is -1 there. A
+        configuration is squeeze-caged exactly when w < δ (:meth:`query`; path checks use δ directly).
+        """
+        U = np.ascontiguousarray(U, dtype=np.float64).reshape(-1, 2)
+        V = np.ascontiguousarray(V, dtype=np.float64).reshape(-1, 2)
+        crit = np.empty(len(U), dtype=np.float64)
+        cage = np.empty(len(U), dtype=np.int64)
+        _pieces_many(*self.kernel_args(grid), U, V, crit, cage)
+        return crit, cage
+
+    def kernel_args(self, grid: EdgeGrid) -> tuple:
+        """The arrays :func:`squeeze_piece` takes after the grid's (for kernels that squeeze in a loop)."""
+        return (*_grid_tuple(grid), self.cell, self.cell_cage, self._critical)
+
     def query(self, grid: EdgeGrid, U: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """d⁺ and cage id (-1: not caged) of configurations not in collision (thesis V.5): squeeze u toward v
         and v toward u with two ray shots onto (e_i, e_j); d⁺ = max(w, δ_ij), caged iff w < δ_ij."""
         U = np.ascontiguousarray(U, dtype=np.float64).reshape(-1, 2)
         V = np.ascontiguousarray(V, dtype=np.float64).reshape(-1, 2)
-        D = V - U
-        w = np.hypot(D[:, 0], D[:, 1])
-        d_plus = w.copy()
-        cage = np.full(len(w), -1, dtype=np.int64)
-        sel = np.flatnonzero(w > grid.tol)
-        if len(sel) == 0 or len(self.cell) == 0:
-            return d_plus, cage
-        ws = w[sel]
-        ei, ti = first_entry(grid, U[sel], D[sel], tmax=ws)
-        ej, tj = first_entry(grid, V[sel], -D[sel], tmax=ws)
-        blocked = (ei >= 0) & (ti < ws - grid.tol) & (ej >= 0)
-        sel, ws, ei, ej, ti, tj = sel[blocked], ws[blocked], ei[blocked], ej[blocked], ti[blocked], tj[blocked]
-        unit = D[sel] / ws[:, None]
-        # a squeeze that ends on a vertex lies in the cells of both edges at it: look both up
-        ai = self._other_edge_at_hit(grid, ei, U[sel] + ti[:, None] * unit)
-        aj = self._other_edge_at_hit(grid, ej, V[sel] - tj[:, None] * unit)
-        best_d = np.full(len(sel), -np.inf)
-        best_c = np.full(len(sel), -1, dtype=np.int64)
-        for x in (ei, ai):
-            for y in (ej, aj):
-                p = piece_index(x, y)
-                k = np.minimum(np.searchsorted(self.cell, p), len(self.cell) - 1)
-                found = self.cell[k] == p
-                d = np.where(found, self._critical[self.cell_cage[k]], -np.inf)
-                better = d > best_d
-                best_d = np.where(better, d, best_d)
-                best_c = np.where(better & found, self.cell_cage[k], best_c)
-        caged = ws < best_d
-        d_plus[sel] = np.maximum(ws, best_d)
-        cage[sel[caged]] = best_c[caged]
-        return d_plus, cage
-
-    @staticmethod
-    def _other_edge_at_hit(grid: EdgeGrid, e: np.ndarray, hit: np.ndarray) -> np.ndarray:
-        """The other edge at the vertex a squeeze ended on (``e`` itself when it ended inside the edge)."""
-        start = grid.vertices[e]
-        end = grid.vertices[grid.nxt[e]]
-        at_start = np.hypot(*(hit - start).T) <= 4 * grid.tol
-        at_end = np.hypot(*(hit - end).T) <= 4 * grid.tol
-        return np.where(at_start, grid.prv[e], np.where(at_end, grid.nxt[e], e))
+        w = np.hypot(U[:, 0] - V[:, 0], U[:, 1] - V[:, 1])
+        crit, cage = self.pieces(grid, U, V)
+        caged = w < crit
+        return np.maximum(w, crit), np.where(caged, cage, -1)
 
     # ---------------------------------------------------------------------------- serialisation
     def arrays(self) -> dict[str, np.ndarray]:

@@ -49,7 +49,7 @@ from numpy.typing import ArrayLike
 
 from .cages import Grasp, MinimalCage, cages_from_arrays, cages_to_arrays, form_cages, make_cages
 from .geometry import CagingObject
-from .predicates import EdgeGrid, _enters_at_vertex, closest_point_on_segment, first_entry, first_entry_kernel
+from .predicates import EdgeGrid, _enters_at_vertex, closest_point_on_segment, first_entry_kernel
 from .propagate import bottleneck
 
 __all__ = ["VertexPairStretch", "pair_index", "pair_of_index"]
@@ -302,10 +302,57 @@ def _grid_args(grid: EdgeGrid) -> tuple:
     )  # fmt: skip
 
 
-def _slide_away(P: np.ndarray, F: np.ndarray, e: np.ndarray, V: np.ndarray, nxt: np.ndarray) -> np.ndarray:
-    """The end of edge e reached by sliding a finger at P along e away from the foot of F (VI.3(b))."""
-    off = np.einsum("ij,ij->i", P - F, V[nxt[e]] - V[e])
-    return np.where(off >= 0, nxt[e], e)
+@nb.njit(cache=True, inline="always")
+def _slide_end(V, nxt, e, px, py, fx, fy):
+    """The end of edge e reached by sliding a finger at p along e away from the foot of f (VI.3(b))."""
+    f = nxt[e]
+    off = (px - fx) * (V[f, 0] - V[e, 0]) + (py - fy) * (V[f, 1] - V[e, 1])
+    return f if off >= 0.0 else e
+
+
+@nb.njit(cache=True)
+def stretch_piece(V, nxt, prv, lo, h, nx, ny, cell_start, cell_edges, tol, node_of, node_d, node_cage, ux, uy, vx, vy):
+    """Stretch one configuration (VI.3): both fingers fly out along their line, away from each other, to
+    x ∈ e_u, y ∈ e_w; x slides along e_u away from the foot of y to v_p, then y along e_w away from the foot
+    of v_p to v_q.
+
+    Returns (δ⁻, cage, eu, ew, p, q): the value and minimal cage of the pair's node, the entered edges and the
+    pair; (∞, -1, -1, -1, -1, -1) when an outward ray is free (that finger flies off) or the fingers coincide.
+    """
+    n = V.shape[0]
+    none = np.int64(-1)
+    dx, dy = ux - vx, uy - vy
+    w = math.hypot(dx, dy)
+    if w == 0.0:
+        return math.inf, none, none, none, none, none
+    dx, dy = dx / w, dy / w
+    eu, tu = first_entry_kernel(
+        V, nxt, prv, lo, h, nx, ny, cell_start, cell_edges, tol, ux, uy, dx, dy, -tol, math.inf, -1
+    )
+    if eu < 0:
+        return math.inf, none, none, none, none, none
+    ew, tw = first_entry_kernel(
+        V, nxt, prv, lo, h, nx, ny, cell_start, cell_edges, tol, vx, vy, -dx, -dy, -tol, math.inf, -1
+    )
+    if ew < 0:
+        return math.inf, none, none, none, none, none
+    xx, xy = ux + tu * dx, uy + tu * dy
+    yx, yy = vx - tw * dx, vy - tw * dy
+    p = _slide_end(V, nxt, eu, xx, xy, yx, yy)
+    q = _slide_end(V, nxt, ew, yx, yy, V[p, 0], V[p, 1])
+    node = node_of[_pidx(p, q, n)]
+    return node_d[node], np.int64(node_cage[node]), np.int64(eu), np.int64(ew), np.int64(p), np.int64(q)
+
+
+@nb.njit(cache=True, parallel=True)
+def _pieces_many(V, nxt, prv, lo, h, nx, ny, cell_start, cell_edges, tol, node_of, node_d, node_cage, U, W, crit, cage):
+    for k in nb.prange(U.shape[0]):
+        d, c, _, _, _, _ = stretch_piece(
+            V, nxt, prv, lo, h, nx, ny, cell_start, cell_edges, tol, node_of, node_d, node_cage,
+            U[k, 0], U[k, 1], W[k, 0], W[k, 1],
+        )  # fmt: skip
+        crit[k] = d
+        cage[k] = c
 
 
 # ------------------------------------------------------------------------------------------------- the model
@@ -407,35 +454,32 @@ class VertexPairStretch:
         return cls(V, nxt, obj.tol, node_of, node_d, node_cage, cages, timings, unreached)
 
     # ------------------------------------------------------------------------------------------------ query
+    def pieces(self, grid: EdgeGrid, U: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The vertex pair each configuration stretches to (VI.3), whatever its separation: (δ⁻, cage id).
+
+        δ⁻ is the value of the pair's node (∞ where a finger's outward ray is free or the fingers coincide:
+        the vertex at infinity); the cage id is the node's minimal cage or -1. A configuration is
+        stretch-caged exactly when w > δ⁻ + tol and the id is not -1 (:meth:`query`).
+        """
+        U = np.ascontiguousarray(U, dtype=np.float64).reshape(-1, 2)
+        W = np.ascontiguousarray(V, dtype=np.float64).reshape(-1, 2)
+        crit = np.empty(len(U), dtype=np.float64)
+        cage = np.empty(len(U), dtype=np.int64)
+        _pieces_many(*self.kernel_args(grid), U, W, crit, cage)
+        return crit, cage
+
+    def kernel_args(self, grid: EdgeGrid) -> tuple:
+        """The arrays :func:`stretch_piece` takes (for kernels that stretch in a loop)."""
+        return (*_grid_args(grid), self.node_of, self.node_d, self.node_cage)
+
     def query(self, grid: EdgeGrid, U: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """d⁻ and the minimal cage id (-1 = none) of configurations (U, V) not in collision (VI.3, like V.5)."""
         U = np.ascontiguousarray(U, dtype=np.float64).reshape(-1, 2)
         W = np.ascontiguousarray(V, dtype=np.float64).reshape(-1, 2)
         w = np.hypot(*(U - W).T)
-        d = w.copy()
-        cid = np.full(len(U), -1, dtype=np.int64)
-        live = np.flatnonzero(w > 0)  # coincident fingers: d⁻ = w = 0
-        if len(live) == 0:
-            return d, cid
-        Ul, Wl = U[live], W[live]
-        eu, tu = first_entry(grid, Ul, Ul - Wl)
-        ew, tw = first_entry(grid, Wl, Wl - Ul)
-        stuck = (eu >= 0) & (ew >= 0)  # otherwise a finger flies off freely: d⁻ = w
-        live, Ul, Wl = live[stuck], Ul[stuck], Wl[stuck]
-        eu, tu, ew, tw = eu[stuck], tu[stuck], ew[stuck], tw[stuck]
-        du = (Ul - Wl) / w[live, None]
-        X = Ul + tu[:, None] * du
-        Y = Wl - tw[:, None] * du
-        Vx = self.vertices
-        p = _slide_away(X, Y, eu, Vx, self.nxt)
-        q = _slide_away(Y, Vx[p], ew, Vx, self.nxt)
-        node = self.node_of[pair_index(p, q, self.n)]
-        delta = self.node_d[node]
-        cage = self.node_cage[node]
-        caged = (w[live] > delta + self.tol) & (cage >= 0)
-        d[live[caged]] = delta[caged]
-        cid[live[caged]] = cage[caged]
-        return d, cid
+        crit, cage = self.pieces(grid, U, W)
+        caged = (w > crit + self.tol) & (cage >= 0)
+        return np.where(caged, crit, w), np.where(caged, cage, -1)
 
     def pair_d_minus(self, p: np.ndarray, q: np.ndarray) -> np.ndarray:
         """δ⁻ of the configurations at vertex pairs (v_p, v_q); index n or -1 is v₀ (δ⁻ = ∞)."""
