@@ -471,7 +471,7 @@ def _check_convex(W, off, todo, end_seg, end_t, start_margin, start_cage, tol, h
             cv, tv, kv = _cell_at(hp, hp_nbr, hp_start, L, S, 1, gv, ta, t_end, tau)
             steps = 0
             while ta < t_stop and not done:
-                tb = min(tu, tv, t_end)
+                tb = min(tu, tv, t_stop)
                 if cu >= 0 and cv >= 0:
                     idx = _tri(cu, cv, r)
                     done, m_now = _interval(False, S, k, ta, tb, delta[idx], cage_of[idx], cur, m_now, tolm, tol,
@@ -777,7 +777,7 @@ def _check_rays(stretch, W, off, todo, end_seg, end_t, start_margin, start_cage,
             ta = 0.0
             steps = 0
             while ta < t_stop and not done:
-                tb = t_end
+                tb = t_stop
                 while True:
                     tp = 0.5 * (ta + tb)
                     d, c, e1, a1, e2, a2, p = _ray_state(stretch, Gf, sq, st, S[0] + tp * S[4], S[1] + tp * S[5],
@@ -791,7 +791,7 @@ def _check_rays(stretch, W, off, todo, end_seg, end_t, start_margin, start_cage,
                     if ev < tp:
                         tb = ev
                         continue
-                    tb = min(ev, t_end)
+                    tb = min(ev, t_stop)
                     break
                 if c < 0:
                     out[i, 0], out[i, 1] = k, ta

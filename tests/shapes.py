@@ -332,6 +332,22 @@ def spiky_star(n: int, valley: float = 0.2) -> Polygon:
     return np.stack([r * np.cos(t), r * np.sin(t)], axis=1).tolist()
 
 
+def facing_combs(n: int) -> Object:
+    """The stretch stress family of ``bench/bench_stretch.py``: two combs whose teeth face each other across a
+    gap, rotated by 0.1 rad — about n/8 pockets facing n/8 others, so many minimal cages (n vertices in all,
+    to within 8)."""
+    teeth = max(2, (n - 8) // 8)
+
+    def one(y0: float, up: bool) -> Polygon:
+        rects = [shapely.box(0, y0, 0.3 * teeth + 0.1, y0 + 0.3)]
+        for k in range(teeth + 1):
+            x = 0.3 * k
+            rects.append(shapely.box(x, y0 + 0.3, x + 0.1, y0 + 0.8) if up else shapely.box(x, y0 - 0.5, x + 0.1, y0))
+        return np.asarray(shapely.union_all(rects).exterior.coords)[:-1].tolist()
+
+    return rotate([one(0.0, True), one(1.6, False)], 0.1)  # tooth tips 0.3 apart
+
+
 def random_object(seed: int, *, max_polygons: int = 3, concavity: float = 0.7) -> Object:
     """1 to ``max_polygons`` disjoint random polygons (5–12 vertices each), at least 0.15 apart."""
     rng = np.random.default_rng(seed)

@@ -222,6 +222,25 @@ def test_degenerate_paths(bells, method: str) -> None:
     assert res.squeeze.min_margin[2] == pytest.approx(1.0 - math.hypot(0.8, 0.2))
 
 
+@pytest.mark.parametrize("method", METHODS)
+def test_ties(bells, method: str) -> None:
+    """Events at the same t are decided one way: (1) u grazes the convex corner (2, 1) exactly when w reaches
+    d⁺ = 1 (not a collision: w is what breaks); (2) u enters the right block exactly when w reaches 1 (the
+    collision decides); (3) both fingers cross cell boundaries together (mirror motions)."""
+    a = bells[method]
+    graze = np.array([[[1.5, 0.9], [1.2, 0.4]], [[2.5, 1.1], [1.2, 0.4]]])
+    enter = np.array([[[1.5, 0.7], [2.0 - math.sqrt(0.91), 0.4]], [[2.5, 0.7], [2.0 - math.sqrt(0.91), 0.4]]])
+    mirror = np.array([[[1.1, 0.7], [1.1, 0.3]], [[1.9, 0.7], [1.9, 0.3]], [[1.5, 0.9], [1.5, 0.1]]])
+    res = a.check_paths([graze, enter, mirror])
+    sq = res.squeeze
+    assert res.collision_free.tolist() == [True, False, True]
+    assert sq.violation_reason[:2].tolist() == [REACHED, COLLISION]
+    assert sq.violation_t[0] == pytest.approx(0.5, abs=1e-12)
+    assert sq.violation_t[1] == pytest.approx(0.5, abs=1e-12)
+    assert sq.caged_throughout[2] and sq.min_margin[2] == pytest.approx(0.2, abs=1e-12)
+    assert (sq.min_margin_segment[2], sq.min_margin_t[2]) == (1, 1.0)
+
+
 # ------------------------------------------------------------------------------------------- input and output
 def test_input_forms_and_errors(bells) -> None:
     a = bells["convex"]

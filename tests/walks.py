@@ -1,8 +1,8 @@
 """Test and benchmark paths: collision-free random walks that start inside cages, and uniform random paths.
 
 A fleet plans collision-free motions near a grasp; :func:`caged_walks` imitates that. Each walk starts next to
-a cage's grasp (squeeze: the fingers moved apart by ``spread`` of the grasp separation; stretch: moved
-together) and takes random steps of about ``step`` times the object's size; a step that would enter the
+a cage's grasp (squeeze: the fingers moved apart by ``spread`` of the grasp separation, stretch: moved
+together, at most by a quarter of the cage's margin) and takes random steps of about ``step`` times the object's size; a step that would enter the
 object is halved until it does not (or dropped after ``tries`` halvings), so the walks stay collision-free.
 """
 
@@ -45,9 +45,14 @@ def caged_walks(
     cages = analysis.maximal_cages if problem == "squeeze" else analysis.minimal_cages
     if not cages:
         return uniform_paths(analysis, n_paths, n_waypoints, seed)
-    G = np.array([[c.grasp.u, c.grasp.v] for c in cages])[rng.integers(len(cages), size=n_paths)]
+    pick = rng.integers(len(cages), size=n_paths)
+    G = np.array([[c.grasp.u, c.grasp.v] for c in cages])[pick]
     d = G[:, 0] - G[:, 1]
-    s = np.full(n_paths, spread if problem == "squeeze" else -spread)
+    # move the fingers apart (squeeze) or together (stretch) by at most a quarter of the cage's margin
+    sep = np.array([c.grasp.separation for c in cages])[pick]
+    crit = np.array([c.d_plus if problem == "squeeze" else c.d_minus for c in cages])[pick]
+    s = np.minimum(spread, np.abs(crit - sep) / (8 * np.maximum(sep, 1e-300)))
+    s = s if problem == "squeeze" else -s
     W = np.empty((n_paths, n_waypoints, 2, 2))
     for _ in range(tries):  # a start strictly inside the object: move it back towards the grasp
         W[:, 0, 0] = G[:, 0] + s[:, None] * d
