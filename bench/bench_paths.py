@@ -1,14 +1,15 @@
 """Path-check benchmark (issue 10): 10,000 paths of 10 segments checked exactly, per method and per problem.
 
 Objects (n = 1,000): ``random_polygon(1000, 1, concavity=0.8)`` as in ``bench_solver.py``, the cage-rich
-``spiky_star(1000)`` (n²/8 maximal cages) and ``facing_combs(1000)`` (15,376 minimal cages: the stretch check's
-stress case; neither other object has a minimal cage). Paths (``tests/walks.py``): *walks* start next to a random cage's grasp of the problem and
-take collision-free random steps of 1 % of the object's size (what a fleet's planned motions look like: most
-stay caged, some leave the cage); *uniform* have waypoints uniform in the object's box grown by 30 % (most
-start uncaged or in collision). An object without cages of a problem gets uniform paths for its walks. Each
-row is the wall time of ``Analysis.check_paths`` in process (after a warm-up call that loads the kernels), with
-only that problem analysed ("both": both problems, the default of an analysis); every measurement runs in a
-fresh interpreter. Prints a markdown table.
+``spiky_star(1000)`` (n²/8 maximal cages) and ``facing_combs(1000)`` (15,376 minimal cages: the stretch
+check's stress case; neither other object has a minimal cage). Paths (``tests/walks.py``): *walks* start next
+to a random cage's grasp of the problem and take collision-free random steps of 1 % of the object's size (what
+a fleet's planned motions look like: most stay caged, some leave the cage); *uniform* have waypoints uniform in
+the object's box grown by 30 % (most start uncaged or in collision). An object without cages of a problem gets
+uniform paths for its walks. Each row is the best wall time of ``Analysis.check_paths`` in process (after a
+warm-up call that loads the kernels), with only that problem analysed ("both": both problems, the default of
+an analysis; its paths are the squeeze walks); every object and method runs in a fresh interpreter. Prints a
+markdown table.
 
     python bench/bench_paths.py                  # the full table
     python bench/bench_paths.py --paths 2000     # a quick look

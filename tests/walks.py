@@ -2,8 +2,9 @@
 
 A fleet plans collision-free motions near a grasp; :func:`caged_walks` imitates that. Each walk starts next to
 a cage's grasp (squeeze: the fingers moved apart by ``spread`` of the grasp separation, stretch: moved
-together, at most by a quarter of the cage's margin) and takes random steps of about ``step`` times the object's size; a step that would enter the
-object is halved until it does not (or dropped after ``tries`` halvings), so the walks stay collision-free.
+together, at most by a quarter of the cage's margin) and takes random steps of about ``step`` times the
+object's size; a step that would enter the object is halved until it does not (or dropped after ``tries``
+halvings), so the walks stay collision-free.
 """
 
 from __future__ import annotations
