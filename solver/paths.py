@@ -816,8 +816,10 @@ def _collisions(grid: EdgeGrid, W: np.ndarray, off: np.ndarray) -> tuple[np.ndar
     """Per path: whether the start is in collision, and the first collision (segment, t), else (last, -1).
 
     A collision is a first entry into the interior (:func:`solver.predicates.first_entry`) farther than the
-    tolerance from the segment's end: a finger that ends within the tolerance of the boundary touches it, as
-    the strictly-inside test of a configuration says. Segments are shot in rounds of growing length (1, 2, 4,
+    tolerance from the segment's end, after which the finger does not stay within the tolerance of the edge it
+    entered by (its end is farther than tol from that edge; the distance to a segment is convex, so the rest
+    of the motion is then within tol of the boundary): such a finger touches the boundary, as the
+    strictly-inside test of a configuration says. Segments are shot in rounds of growing length (1, 2, 4,
     ... segments per path), so that a path stops costing ray shots at its first collision."""
     P = len(off) - 1
     starts = off[:-1]
@@ -842,7 +844,11 @@ def _collisions(grid: EdgeGrid, W: np.ndarray, off: np.ndarray) -> tuple[np.ndar
             if len(mv):
                 # an entry within tol of the end leaves the finger on the boundary (to the tolerance): no collision
                 e, t = first_entry(grid, W[s[mv], f], d[mv], tmax=length[mv] - grid.tol)
-                entered = e >= 0
+                entered = np.flatnonzero(e >= 0)
+                # a finger that ends within tol of the edge it entered by stays within tol of the boundary
+                end = W[s[mv[entered]] + 1, f]
+                a, b = grid.vertices[e[entered]], grid.vertices[grid.nxt[e[entered]]]
+                entered = entered[_segment_distances(end, a, b) > grid.tol]
                 tc[mv[entered]] = np.minimum(tc[mv[entered]], np.clip(t[entered] / length[mv[entered]], 0.0, 1.0))
         rows = np.flatnonzero(np.isfinite(tc))
         if len(rows):
@@ -854,6 +860,14 @@ def _collisions(grid: EdgeGrid, W: np.ndarray, off: np.ndarray) -> tuple[np.ndar
         chunk *= 2
         active = active[(end_t[active] < 0) & (nseg[active] > k0)]
     return start_hit, end_seg, end_t
+
+
+def _segment_distances(P: np.ndarray, A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """Distance of each point P[k] to the segment A[k]B[k]."""
+    D = B - A
+    dd = np.einsum("ij,ij->i", D, D)
+    s = np.clip(np.einsum("ij,ij->i", P - A, D) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
+    return np.hypot(*(P - A - s[:, None] * D).T)
 
 
 def check_paths(analysis: Any, paths: Any, offsets: Any = None) -> PathCheckResult:

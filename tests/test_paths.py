@@ -52,48 +52,42 @@ def assert_sampling_agrees(a: solver.Analysis, paths: np.ndarray, problem: str, 
     V = getattr(res, problem)
     tol = 16 * a.object.tol
     P, K = paths.shape[:2]
-    ts = np.linspace(0.0, 1.0, samples)
-    for i in range(P):
-        W = paths[i]
-        seg, vt, reason, cid = int(V.violation_segment[i]), V.violation_t[i], int(V.violation_reason[i]), V.cage_id[i]
-        assert V.caged_throughout[i] == (seg < 0)
-        last = K - 2 if seg < 0 else seg
-        k = np.repeat(np.arange(last + 1), samples)
-        t = np.tile(ts, last + 1)
-        keep = (k < last) | (seg < 0) | (t < vt - 1e-9)
-        k, t = k[keep], t[keep]
-        if len(k):
-            C = _interp(W, k, t)
-            q = a.query(C)
-            ids = q.maximal_cage_id if problem == "squeeze" else q.minimal_cage_id
-            wrong = (ids != cid) | (ids < 0)
-            if wrong.any():
-                # only configurations on the cage's boundary, to the tolerance, may disagree
-                near = np.abs(_piece_margin(a, problem, C[wrong])) <= tol
-                assert near.all(), (i, k[wrong][~near][:3], t[wrong][~near][:3], ids[wrong][:3], cid)
-            assert not q.in_collision.any()
-            if seg < 0:
-                assert (V.min_margin[i] <= _piece_margin(a, problem, C) + tol).all()
-        if seg < 0:
-            assert res.collision_free[i] or not np.isfinite(V.min_margin[i])
-            continue
-        at = _interp(W, np.array([seg]), np.array([vt]))
-        np.testing.assert_allclose(at[0, 0], V.violation_u[i], atol=1e-12)
+    seg, vt = V.violation_segment, V.violation_t
+    np.testing.assert_array_equal(V.caged_throughout, seg < 0)
+    # every sample before the first violation, of every path, in one query
+    i = np.repeat(np.arange(P), (K - 1) * samples)
+    k = np.tile(np.repeat(np.arange(K - 1), samples), P)
+    t = np.tile(np.linspace(0.0, 1.0, samples), P * (K - 1))
+    keep = (seg[i] < 0) | (k < seg[i]) | ((k == seg[i]) & (t < vt[i] - 1e-9))
+    i, k, t = i[keep], k[keep], t[keep]
+    C = paths[i, k] + t[:, None, None] * (paths[i, k + 1] - paths[i, k])
+    q = a.query(C)
+    ids = q.maximal_cage_id if problem == "squeeze" else q.minimal_cage_id
+    assert not q.in_collision.any(), i[q.in_collision][:3]
+    wrong = (ids != V.cage_id[i]) | (ids < 0)
+    if wrong.any():  # only configurations on the cage's boundary, to the tolerance, may disagree
+        near = np.abs(_piece_margin(a, problem, C[wrong])) <= tol
+        assert near.all(), (i[wrong][~near][:3], k[wrong][~near][:3], t[wrong][~near][:3], ids[wrong][:3])
+    whole = V.caged_throughout[i]
+    assert (V.min_margin[i[whole]] <= _piece_margin(a, problem, C[whole]) + tol).all()
+    # the configuration at each violation
+    for j in np.flatnonzero(seg >= 0):
+        W, sj, tj, reason, cid = paths[j], int(seg[j]), vt[j], int(V.violation_reason[j]), V.cage_id[j]
+        at = _interp(W, np.array([sj]), np.array([tj]))
+        np.testing.assert_allclose(at[0, 0], V.violation_u[j], atol=1e-12)
+        q0 = a.query(at)
         if reason == COLLISION:
-            assert not res.collision_free[i]
-            if seg == 0 and vt == 0 and a.query(at).in_collision[0]:
-                continue
-            after = _interp(W, np.full(20, seg), np.linspace(vt, min(1.0, vt + 0.05), 20)[1:])
-            assert a.query(after).in_collision.any()
+            assert not res.collision_free[j]
+            if not (sj == 0 and tj == 0 and q0.in_collision[0]):
+                after = _interp(W, np.full(19, sj), np.linspace(tj, min(1.0, tj + 0.05), 20)[1:])
+                assert a.query(after).in_collision.any(), j
             continue
-        if seg == 0 and vt == 0 and reason == NOT_CAGED and cid < 0:
-            q0 = a.query(at)
+        assert V.min_margin[j] == 0.0
+        if sj == 0 and tj == 0 and reason == NOT_CAGED and cid < 0:
             assert not (q0.squeeze_caged if problem == "squeeze" else q0.stretch_caged)[0]
             continue
-        q = a.query(at)
-        ids = q.maximal_cage_id if problem == "squeeze" else q.minimal_cage_id
-        assert ids[0] != cid or abs(_piece_margin(a, problem, at)[0]) <= tol, (i, seg, vt, reason)
-        assert V.min_margin[i] == 0.0
+        ids0 = q0.maximal_cage_id if problem == "squeeze" else q0.minimal_cage_id
+        assert ids0[0] != cid or abs(_piece_margin(a, problem, at)[0]) <= tol, (j, sj, tj, reason)
 
 
 def _paths_for(a: solver.Analysis, problem: str, seed: int) -> np.ndarray:
@@ -343,9 +337,39 @@ def test_plan_reasons(bells) -> None:
         a.plan_path(s, s, problem="wiggle")
 
 
-def test_plan_stretch_is_not_implemented(cups) -> None:
-    s = [[0.35, 0.35], [1.65, 2.25]]
-    g = [[0.5, 0.4], [1.5, 2.2]]
+def test_plan_stretch(cups) -> None:
+    """Facing cups: from one diagonal of the pockets to the other (the same minimal cage, other nodes)."""
+    s = np.array([[0.35, 0.35], [1.65, 2.25]])
+    g = np.array([[1.6, 0.4], [0.4, 2.2]])
     p = cups.plan_path(s, g, "stretch")
-    assert not p.found and p.reason == "stretch planning is not implemented"
+    assert p.found and p.cage_id == p.goal_cage_id >= 0
+    check = cups.check_paths([p.waypoints])
+    assert check.collision_free[0] and check.stretch.caged_throughout[0] and check.stretch.cage_id[0] == p.cage_id
+    assert p.margin == pytest.approx(check.stretch.min_margin[0]) and p.margin > 0
+    assert_sampling_agrees(cups, p.waypoints[None], "stretch", samples=60)
+    assert cups.plan_path(s, g[::-1], "stretch").reason == "fingers exchanged"
     assert cups.plan_path(s, [[5, 5], [6, 6]], "stretch").reason == "goal not caged"
+
+
+@pytest.mark.parametrize("name", ["barbed_pocket", "flask", "facing_brackets", "interlocking_combs"])
+def test_stretch_plans_pass_the_check(name: str) -> None:
+    a = solver.analyze(rotate(SHAPES[name](), 0.3))
+    lo, hi = a.object.vertices.min(axis=0), a.object.vertices.max(axis=0)
+    C = np.random.default_rng(0).uniform(lo, hi, (40000, 2, 2))
+    q = a.query(C)
+    caged = np.flatnonzero(q.stretch_caged)
+    rng = np.random.default_rng(1)
+    found = 0
+    for _ in range(8):
+        i = rng.choice(caged)
+        j = rng.choice(caged[q.minimal_cage_id[caged] == q.minimal_cage_id[i]])
+        plan = a.plan_path(C[i], C[j], "stretch")
+        assert plan.reason in (None, "fingers exchanged"), plan.reason
+        if plan.found:
+            found += 1
+            check = a.check_paths([plan.waypoints]).stretch
+            assert check.caged_throughout[0] and check.cage_id[0] == plan.cage_id
+            assert plan.margin == pytest.approx(check.min_margin[0])
+        else:
+            assert a.plan_path(C[i], C[j][::-1], "stretch").found
+    assert found > 0
