@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 import pytest
-from shapes import SHAPES, dumbbell, facing_cups, random_object, rotate, translate
+from shapes import SHAPES, dumbbell, facing_cups, random_object, random_polygon, rotate, translate
 from walks import caged_walks, uniform_paths
 
 import solver
@@ -121,6 +121,21 @@ def test_random_objects_methods_agree(seed: int) -> None:
     np.testing.assert_array_equal(a.violation_reason, b.violation_reason)
     np.testing.assert_allclose(a.violation_t, b.violation_t, atol=1e-9)
     assert_sampling_agrees(A["edges"], paths, "squeeze")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", range(40))
+def test_random_objects_sweep(seed: int) -> None:
+    """The long sweep: random objects and spiky polygons, both problems, sampling and method agreement."""
+    obj = random_object(seed) if seed % 2 else [random_polygon(60 + 5 * seed, seed, concavity=0.85)]
+    A = {m: solver.analyze(obj, method=m) for m in METHODS}
+    for problem in ("squeeze", "stretch"):
+        paths = _paths_for(A["convex"], problem, seed)
+        for m in METHODS:
+            assert_sampling_agrees(A[m], paths, problem, samples=200)
+        a, b = (getattr(A[m].check_paths(paths), problem) for m in METHODS)
+        np.testing.assert_array_equal(a.violation_reason, b.violation_reason)
+        np.testing.assert_allclose(a.violation_t, b.violation_t, atol=1e-9)
 
 
 # ------------------------------------------------------------------------------------------- analytic cases
@@ -261,6 +276,14 @@ def test_input_forms_and_errors(bells) -> None:
         a.check_paths(np.concatenate([p, p]), offsets=[0, 3, 2, 4])
     with pytest.raises(InvalidConfigurationError):
         a.check_paths([[[["a", 1], [2, 3]]]])
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_loaded_artifacts_answer_the_same(bells, method: str) -> None:
+    a = bells[method]
+    back = solver.Analysis.from_bytes(a.to_bytes())
+    paths = _paths_for(a, "squeeze", 4)
+    assert a.check_paths(paths).to_records() == back.check_paths(paths).to_records()
 
 
 def test_records_and_columns(bells) -> None:
