@@ -60,7 +60,7 @@ for problem in ("squeeze", "stretch", "both"):
         rows = [getattr(r, p) for p in ("squeeze", "stretch") if getattr(r, p) is not None]
         caged = [int(v.caged_throughout.sum()) for v in rows]
         reasons = [np.bincount(v.violation_reason[v.violation_reason >= 0], minlength=3).tolist() for v in rows]
-        label = family if (family == "uniform" or cages) else "uniform (no cages)"
+        label = family if (family == "uniform" or len(cages)) else "uniform (no cages)"
         out.append(dict(problem=problem, family=label, seconds=best, caged=caged, reasons=reasons,
                         free=int(r.collision_free.sum())))
 print(json.dumps(out))

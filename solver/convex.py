@@ -13,11 +13,12 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
+from typing import ClassVar
 
 import numba as nb
 import numpy as np
 
-from .cages import Grasp, MaximalCage, cages_from_arrays, cages_to_arrays, form_cages, make_cages
+from .cages import CageGroups, CageTable, Kind, canonical_grasps, form_cages, offer_grasp
 from .geometry import CagingObject
 from .predicates import EdgeGrid, point_segment_distance, segment_segment_distance
 from .propagate import bottleneck
@@ -32,13 +33,15 @@ class ConvexSqueeze:
     """The convex-cell piece graph of an object, propagated: δ per cell pair and the maximal cages."""
 
     method = "convex"
+    kind: ClassVar[Kind] = "maximal"
+    prefix: ClassVar[str] = "cx_"
 
     def __init__(
         self,
         part: ConvexPartition,
         delta: np.ndarray,
         cage_of: np.ndarray,
-        cages: list[MaximalCage],
+        cages: CageTable,
         locator: dict[str, np.ndarray],
         timings: dict[str, float],
     ) -> None:
@@ -79,13 +82,14 @@ class ConvexSqueeze:
         t0 = time.perf_counter()
         extreme = _cell_pair_distances(part.elements, part.cell_start)
         timings["convex_piece_minima"] = time.perf_counter() - t0
-        cage_of, groups = form_cages(delta, root, extreme, squeeze=True, tol=obj.tol)
-        pairs = _pairs(r)
-        grasps = _grasp_list(part, pairs[[best for _, _, best in groups]].reshape(-1, 2))
-        cages = make_cages(groups, pairs, grasps, squeeze=True)
+        t0 = time.perf_counter()
+        groups = form_cages(delta, root, extreme, squeeze=True, tol=obj.tol)
+        u, v = _least_grasps(part, groups, extreme, obj.tol)
+        sep = extreme[groups.best]
+        cages, cage_of = groups.table(u, v, sep, _untri(groups.members, r), r, obj.tol)
         locator = _build_locator(part)
         timings["convex_cages"] = time.perf_counter() - t0
-        return cls(part, delta, cage_of, cages, locator, timings)  # type: ignore[arg-type]
+        return cls(part, delta, cage_of, cages, locator, timings)
 
     # --- queries ---------------------------------------------------------------------------------------
 
@@ -151,7 +155,7 @@ class ConvexSqueeze:
             "cx_cage_of": self.cage_of,
         }
         out.update({f"cx_loc_{k}": v for k, v in self.locator.items()})
-        out.update(cages_to_arrays("cx_cage_", self.cages))
+        out.update(self.cages.to_arrays("cx_cage_"))
         return out
 
     @classmethod
@@ -168,7 +172,7 @@ class ConvexSqueeze:
             boundary_cells=a["cx_boundary_cells"],
         )
         locator = {k[len("cx_loc_") :]: v for k, v in a.items() if k.startswith("cx_loc_")}
-        cages = cages_from_arrays("cx_cage_", a, squeeze=True)
+        cages = CageTable.from_arrays("cx_cage_", a, "maximal")
         return cls(part, a["cx_delta"], a["cx_cage_of"], cages, locator, {})
 
 
@@ -182,9 +186,16 @@ def _tri(i: np.ndarray, j: np.ndarray, r: int) -> np.ndarray:
     return i * r - (i * (i - 1)) // 2 + (j - i)
 
 
-def _pairs(r: int) -> np.ndarray:
-    i, j = np.triu_indices(r)
-    return np.stack([i, j], axis=1).astype(np.int64)
+def _untri(p: np.ndarray, r: int) -> np.ndarray:
+    """The cell pairs (i, j), i <= j, of piece indices ``p`` (the inverse of :func:`_tri`), as (len(p), 2)."""
+    p = np.asarray(p, dtype=np.int64)
+    b = 2 * r + 1
+    # i is the largest row whose first index i*r - i(i-1)/2 is <= p; the float root is corrected by one step
+    i = np.floor((b - np.sqrt(np.maximum(b * b - 8.0 * p, 0.0))) / 2).astype(np.int64)
+    i = np.clip(i, 0, r - 1)
+    i -= _tri(i, i, r) > p
+    i += (i + 1 < r) & (_tri(np.minimum(i + 1, r - 1), np.minimum(i + 1, r - 1), r) <= p)
+    return np.stack([i, p - _tri(i, i, r) + i], axis=1)
 
 
 # --- distances between boundary elements (segments and rays) -----------------------------------------------
@@ -290,42 +301,48 @@ def _project_on_element(px, py, g):
     return ox + t * dx, oy + t * dy
 
 
+@nb.njit(cache=True)
+def _offer_endpoint_pairs(e, f, thr, tol, out, k):
+    """Offer the closest-pair candidates of elements e and f within ``thr`` for row k (see ``offer_grasp``):
+    each endpoint of one projected onto the other (where the least separation is reached along parallel
+    segments, the ends of that family are among them), as (point on e, point on f)."""
+    for side in range(2):
+        g, o = (e, f) if side == 0 else (f, e)
+        for end in range(2):
+            if end == 1 and g[4] == RAY:
+                continue
+            px, py = g[2 * end], g[2 * end + 1]
+            qx, qy = _project_on_element(px, py, o)
+            if math.hypot(px - qx, py - qy) <= thr:
+                if side == 0:
+                    offer_grasp(out, k, px, py, qx, qy, tol)
+                else:
+                    offer_grasp(out, k, qx, qy, px, py, tol)
+
+
 @nb.njit(cache=True, parallel=True)
-def _grasps(elements, cell_start, I, J, out):
-    """Closest points (ux, uy, vx, vy, separation) of cells I[k] and J[k]: the piece's least separation."""
+def _least_pairs(elements, cell_start, I, J, thr, tol, out):
+    """Per piece (cells I[k], J[k]): the least closest-pair candidate within thr[k] (rows of ``out``, zeroed)."""
     for k in nb.prange(I.shape[0]):
-        best, bp, bq = math.inf, -1, -1
         for p in range(cell_start[I[k]], cell_start[I[k] + 1]):
             for q in range(cell_start[J[k]], cell_start[J[k] + 1]):
-                d = _element_distance(elements[p], elements[q])
-                if d < best:
-                    best, bp, bq = d, p, q
-        e, f = elements[bp], elements[bq]
-        # disjoint convex elements: a closest pair has an endpoint of one of them
-        best_d = math.inf
-        for side in range(2):
-            g, o = (e, f) if side == 0 else (f, e)
-            for end in range(2):
-                if end == 1 and g[4] == RAY:
-                    continue
-                px, py = g[2 * end], g[2 * end + 1]
-                qx, qy = _project_on_element(px, py, o)
-                d = math.hypot(px - qx, py - qy)
-                if d < best_d:
-                    best_d = d
-                    if side == 0:
-                        out[k, 0], out[k, 1], out[k, 2], out[k, 3] = px, py, qx, qy
-                    else:
-                        out[k, 0], out[k, 1], out[k, 2], out[k, 3] = qx, qy, px, py
-        out[k, 4] = best
+                if _element_distance(elements[p], elements[q]) <= thr[k]:
+                    _offer_endpoint_pairs(elements[p], elements[q], thr[k], tol, out, k)
 
 
-def _grasp_list(part: ConvexPartition, pieces: np.ndarray) -> list[Grasp]:
-    """The least-separation configuration of each piece (cell i, cell j)."""
-    out = np.empty((len(pieces), 5))
+def _least_grasps(
+    part: ConvexPartition, groups: CageGroups, extreme: np.ndarray, tol: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The canonical grasp of each cage: among the configurations of least separation of its member pieces
+    (cell pairs within tol of the cage's least separation), the lexicographically least one."""
+    group, pieces = groups.near_best(extreme, tol)
+    cells = _untri(pieces, part.n_cells)
+    out = np.zeros((len(pieces), 5))
     if len(pieces):
-        _grasps(part.elements, part.cell_start, pieces[:, 0].copy(), pieces[:, 1].copy(), out)
-    return [Grasp((float(a), float(b)), (float(c), float(d)), float(s)) for a, b, c, d, s in out]
+        thr = extreme[groups.best][group] + tol
+        _least_pairs(part.elements, part.cell_start, cells[:, 0].copy(), cells[:, 1].copy(), thr, tol, out)
+    found = out[:, 4] > 0
+    return canonical_grasps(group[found], out[found, :2], out[found, 2:4], len(groups), tol)
 
 
 # --- point location of cells: a bucket grid over the free triangles -----------------------------------------

@@ -54,7 +54,7 @@ from typing import Any
 import numba as nb
 import numpy as np
 
-from .convex import _locate_one
+from .convex import ConvexSqueeze, _locate_one
 from .errors import CagingError, InvalidConfigurationError
 from .predicates import EdgeGrid, first_entry, orient2d, strictly_inside
 from .squeeze import squeeze_piece
@@ -906,11 +906,11 @@ def _run(analysis: Any, model: Any, name: str, W, off, todo, end_seg, end_t, mar
     grid = analysis.grid
     start_margin = np.ascontiguousarray(margin, dtype=np.float64)
     start_cage = np.ascontiguousarray(cage, dtype=np.int64)
-    if name == "squeeze" and analysis.method == "convex":
+    if isinstance(model, ConvexSqueeze):
         tables = getattr(model, "_path_tables", None)
         if tables is None:  # derived from the partition once per model
             tables = _convex_tables(model)
-            model._path_tables = tables
+            model._path_tables = tables  # type: ignore[attr-defined]
         hp, hp_nbr, hp_start = tables
         _check_convex(W, off, todo, end_seg, end_t, start_margin, start_cage, grid.tol, hp, hp_nbr, hp_start,
                       _locator_args(model), model.delta, model.cage_of, out)  # fmt: skip

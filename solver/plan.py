@@ -445,7 +445,7 @@ def _plan_stretch(analysis: Any, cage: int, s: np.ndarray, g: np.ndarray):
     V = analysis.grid.vertices
     n = len(V)
     tol = analysis.object.tol
-    delta = float(st.cages[cage].d_minus)
+    delta = float(st.cages.critical[cage])
     chains = _Chains(analysis)
     Ws, ps, qs = _stretch_motion(analysis, s)
     Wg, pg, qg = _stretch_motion(analysis, g)

@@ -34,12 +34,12 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from typing import Literal, Self
+from typing import ClassVar, Literal, Self
 
 import numba as nb
 import numpy as np
 
-from .cages import Grasp, MaximalCage, cages_from_arrays, cages_to_arrays, form_cages, make_cages
+from .cages import CageTable, Kind, canonical_grasps, form_cages, offer_grasp
 from .errors import LimitExceededError
 from .geometry import CagingObject
 from .predicates import (
@@ -499,28 +499,26 @@ def _edge_distances(V, nxt, edges, tol, out):
 
 
 @_pjit
-def _closest_pairs(V, nxt, edges, tol, out):
-    """Per edge pair (i, j): squeezed points x on e_i, y on e_j of least separation, and that separation
-    (non-crossing segments: the minimum is at an endpoint of one of them)."""
+def _least_pairs(V, nxt, edges, thr, tol, out):
+    """Per edge pair (i, j): the least (see ``offer_grasp``) closest-pair candidate of its squeezed parts within
+    thr[r] — each endpoint of one part projected onto the other (non-crossing segments: the least separation
+    is at one of them, and where it is reached along parallel parts, the ends of that family are among them)
+    — as x on e_i, y on e_j in row r of ``out`` (zeroed)."""
     for r in nb.prange(edges.shape[0]):
         i, j = edges[r, 0], edges[r, 1]
         _, a0, a1, a2, a3 = _behind(V, nxt, i, j, tol)
         _, b0, b1, b2, b3 = _behind(V, nxt, j, i, tol)
         a = (a0, a1, a2, a3)
         b = (b0, b1, b2, b3)
-        best = math.inf
         for s in range(4):
             src, dst = (a, b) if s < 2 else (b, a)
             px, py = (src[0], src[1]) if s % 2 == 0 else (src[2], src[3])
             qx, qy, _ = closest_point_on_segment(px, py, dst[0], dst[1], dst[2], dst[3])
-            d = math.hypot(px - qx, py - qy)
-            if d < best:
-                best = d
+            if math.hypot(px - qx, py - qy) <= thr[r]:
                 if s < 2:
-                    out[r, 0], out[r, 1], out[r, 2], out[r, 3] = px, py, qx, qy
+                    offer_grasp(out, r, px, py, qx, qy, tol)
                 else:
-                    out[r, 0], out[r, 1], out[r, 2], out[r, 3] = qx, qy, px, py
-                out[r, 4] = d
+                    offer_grasp(out, r, qx, qy, px, py, tol)
 
 
 # ------------------------------------------------------------------------------------------- queries
@@ -606,14 +604,16 @@ class EdgePairSqueeze:
     complete transition set never leaves: ``stats["unreachable_pieces"]``).
     """
 
-    prefix = "sq_"
+    method = "edges"
+    kind: ClassVar[Kind] = "maximal"
+    prefix: ClassVar[str] = "sq_"
 
     def __init__(
         self,
         n: int,
         cell: np.ndarray,
         cell_cage: np.ndarray,
-        cages: list[MaximalCage],
+        cages: CageTable,
         transitions: Transitions,
         timings: dict[str, float] | None = None,
         stats: dict[str, int] | None = None,
@@ -622,7 +622,6 @@ class EdgePairSqueeze:
         self.cell = cell  # sorted piece ids of the caging pieces
         self.cell_cage = cell_cage  # their cage ids
         self.cages = cages
-        self._critical = np.array([c.d_plus for c in cages] + [math.inf], dtype=np.float64)
         self.transitions = transitions
         self.timings: dict[str, float] = timings or {}
         self.stats: dict[str, int] = stats or {}
@@ -710,12 +709,14 @@ class EdgePairSqueeze:
         edges = piece_edges(cell)
         extreme = np.empty(len(cell), dtype=np.float64)
         _edge_distances(V, nxt, edges, grid.tol, extreme)
-        cage_of, groups = form_cages(delta[cell], root[cell], extreme, squeeze=True)
-        best = np.array([b for _, _, b in groups], dtype=np.int64)
-        pairs = np.empty((len(best), 5), dtype=np.float64)
-        _closest_pairs(V, nxt, edges[best], grid.tol, pairs)
-        grasps = [Grasp((float(r[0]), float(r[1])), (float(r[2]), float(r[3])), float(r[4])) for r in pairs]
-        cages = make_cages(groups, edges, grasps, squeeze=True)
+        groups = form_cages(delta[cell], root[cell], extreme, squeeze=True, tol=grid.tol)
+        # the canonical grasp: the least of the closest pairs of the members within tol of the cage's least
+        group, near = groups.near_best(extreme, grid.tol)
+        least = np.zeros((len(near), 5), dtype=np.float64)
+        _least_pairs(V, nxt, edges[near], extreme[groups.best][group] + grid.tol, grid.tol, least)
+        found = least[:, 4] > 0
+        u, v = canonical_grasps(group[found], least[found, :2], least[found, 2:4], len(groups), grid.tol)
+        cages, cage_of = groups.table(u, v, extreme[groups.best], edges[groups.members], n, grid.tol)
         stage(1.0, "squeeze: done", "squeeze_cages")
         stats = {
             "pieces": n_pieces,
@@ -724,7 +725,7 @@ class EdgePairSqueeze:
             "caging_pieces": int(len(cell)),
             "unreachable_pieces": unreachable,
         }
-        return cls(n, cell, cage_of.astype(np.int32), cages, transitions, timings, stats)  # type: ignore[arg-type]
+        return cls(n, cell, cage_of.astype(np.int32), cages, transitions, timings, stats)
 
     # ------------------------------------------------------------------------------------- query
     def pieces(self, grid: EdgeGrid, U: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -743,7 +744,8 @@ class EdgePairSqueeze:
 
     def kernel_args(self, grid: EdgeGrid) -> tuple:
         """The arrays :func:`squeeze_piece` takes after the grid's (for kernels that squeeze in a loop)."""
-        return (*_grid_tuple(grid), self.cell, self.cell_cage, self._critical)
+        critical = np.ascontiguousarray(self.cages.critical, dtype=np.float64)  # every kept piece is in a cage
+        return (*_grid_tuple(grid), self.cell, self.cell_cage, critical)
 
     def query(self, grid: EdgeGrid, U: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """d⁺ and cage id (-1: not caged) of configurations not in collision (thesis V.5): squeeze u toward v
@@ -763,7 +765,7 @@ class EdgePairSqueeze:
             f"{p}cell": self.cell,
             f"{p}cell_cage": self.cell_cage,
         }
-        out.update(cages_to_arrays(p, self.cages))
+        out.update(self.cages.to_arrays(f"{p}cage_"))
         return out
 
     @classmethod
@@ -774,7 +776,7 @@ class EdgePairSqueeze:
             int(meta[0]),
             np.asarray(a[f"{p}cell"], dtype=np.int64),
             np.asarray(a[f"{p}cell_cage"], dtype=np.int32),
-            cages_from_arrays(p, a, squeeze=True),
+            CageTable.from_arrays(f"{p}cage_", a, "maximal"),
             "complete" if int(meta[1]) else "basic",
         )
 

@@ -34,14 +34,15 @@ def _agree(polygons, seed: int, n: int = 400) -> None:
     np.testing.assert_array_equal(qa.in_collision, qb.in_collision)
     ok = ~qa.in_collision
     np.testing.assert_allclose(qb.d_plus[ok], qa.d_plus[ok], rtol=1e-9, atol=1e-12 * a.object.scale)
-    assert sorted(round(c.d_plus, 9) for c in a.maximal_cages) == sorted(round(c.d_plus, 9) for c in b.maximal_cages)
-    assert sorted(round(c.grasp.separation, 9) for c in a.maximal_cages) == sorted(
-        round(c.grasp.separation, 9) for c in b.maximal_cages
-    )
-    # one cage in one method is one cage in the other: the id maps are bijective on caged configurations
+    # the same cages in the same order: count, critical values, grasps, separations and margins, row by row
+    ta, tb = a.maximal_cages, b.maximal_cages
+    assert len(ta) == len(tb)
+    atol = 1e-12 * a.object.scale
+    for column in ("critical", "separation", "margin", "grasp_u", "grasp_v"):
+        np.testing.assert_allclose(getattr(tb, column), getattr(ta, column), rtol=1e-9, atol=atol, err_msg=column)
+    # so one cage is the same cage, of the same id, in both: caged configurations get the same ids
     caged = ok & qa.squeeze_caged
-    pairs = set(zip(qa.maximal_cage_id[caged].tolist(), qb.maximal_cage_id[caged].tolist(), strict=True))
-    assert len({p for p, _ in pairs}) == len(pairs) == len({q for _, q in pairs})
+    np.testing.assert_array_equal(qa.maximal_cage_id[caged], qb.maximal_cage_id[caged])
 
 
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])

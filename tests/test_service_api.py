@@ -18,7 +18,6 @@ from _service_server import BOTTLE, CUPS, U_SHAPE, Server, configurations, near_
 import solver
 from service.catalog import object_id
 from service.client import AsyncCagingClient, CagingClient
-from service.serialize import cages_json
 
 
 @pytest.fixture(scope="module")
@@ -63,7 +62,7 @@ def test_upload_poll_cages_and_queries_match_the_solver(client: CagingClient, se
 
     maximal = [c.model_dump() for c in client.maximal_cages(accepted.object_id)]
     minimal = [c.model_dump() for c in client.minimal_cages(accepted.object_id)]
-    as_tuples = cages_json(ref.maximal_cages, "d_plus"), cages_json(ref.minimal_cages, "d_minus")
+    as_tuples = [c.to_dict() for c in ref.maximal_cages], [c.to_dict() for c in ref.minimal_cages]
     for got, want in zip((maximal, minimal), as_tuples, strict=True):
         assert len(got) == len(want)
         for g, w in zip(got, want, strict=True):
@@ -146,9 +145,12 @@ def test_not_ready_object_is_409_with_retry_after(server: Server, client: Caging
         ("GET", "maximal-cages", None),
         ("GET", "minimal-cages", None),
         ("POST", "queries", {"configurations": [[[5, 5], [6, 6]]]}),
+        ("GET", "render.svg", None),
+        ("GET", "caging-region?u=0,0", None),
     ]:
         r = httpx.request(method, f"{server.url}/v1/objects/{oid}/{path}", json=doc)
         assert r.status_code == 409, r.text
+        assert r.headers["retry-after"] == "1", path
         assert r.json()["error"]["code"] == "not_ready"
         assert r.json()["error"]["status"] in ("queued", "running")
     client.delete(oid)  # cancels the job
@@ -171,7 +173,7 @@ def test_delete_then_unknown(server: Server, client: CagingClient) -> None:
 def test_health_readiness_and_metrics(server: Server, client: CagingClient) -> None:
     assert httpx.get(f"{server.url}/healthz").json() == {"status": "ok"}
     ready = client.ready()
-    assert ready.status == "ok" and ready.checks == {"store": "ok", "queue": "ok"}
+    assert ready.status == "ok" and ready.checks == {"store": "ok", "queue": "ok", "workers": "ok", "kernels": "ok"}
     oid = client.upload(U_SHAPE).object_id
     client.wait_ready(oid, timeout=60)
     for _ in range(3):

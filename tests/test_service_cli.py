@@ -14,7 +14,6 @@ import pytest
 from _service_server import BOTTLE, REPO, U_SHAPE, configurations
 
 import solver
-from service.serialize import cages_json
 
 
 def caging(*args: str, stderr: int = subprocess.PIPE) -> subprocess.CompletedProcess[str]:
@@ -35,10 +34,11 @@ def test_solve_prints_both_cage_lists(bottle: Path, tmp_path: Path) -> None:
     doc = json.loads(out.stdout)
     ref = solver.analyze(BOTTLE)
     assert doc == json.loads(json.dumps({
-        "maximal_cages": cages_json(ref.maximal_cages, "d_plus"),
-        "minimal_cages": cages_json(ref.minimal_cages, "d_minus"),
+        "maximal_cages": [c.to_dict() for c in ref.maximal_cages],
+        "minimal_cages": [c.to_dict() for c in ref.minimal_cages],
     }))  # fmt: skip
-    assert len(doc["maximal_cages"]) == 5 and set(doc["maximal_cages"][0]) == {"cage_id", "d_plus", "grasp", "pieces"}
+    keys = {"cage_id", "d_plus", "margin", "grasp", "pieces"}
+    assert len(doc["maximal_cages"]) == 5 and set(doc["maximal_cages"][0]) == keys
     assert set(doc["minimal_cages"][0]["grasp"]) == {"u", "v", "separation"}
 
     written = tmp_path / "out.json"
@@ -93,6 +93,18 @@ def test_bad_configurations_and_missing_files(bottle: Path, tmp_path: Path) -> N
     assert missing.returncode == 2 and "cannot read" in missing.stderr
     usage = caging("solve")
     assert usage.returncode == 2 and "OBJECT.json" in usage.stderr
+    for command in (["solve", str(bottle)], ["render", str(bottle)]):  # an output that cannot be written
+        out = caging(*command, "-o", str(tmp_path / "no-such-dir" / "out"))
+        assert out.returncode == 2 and out.stderr.count("\n") == 1, out.stderr
+        assert out.stderr.startswith(f"caging {command[0]}: error: cannot write ") and "No such file" in out.stderr
+
+
+def test_help_names_each_output_by_its_kind() -> None:
+    from service.cli import build_parser
+
+    subcommands = build_parser()._subparsers._group_actions[0].choices  # type: ignore[union-attr]
+    assert "-o OUT.svg" in subcommands["render"].format_help()
+    assert "-o OUT.json" in subcommands["solve"].format_help()
 
 
 def test_progress_bar_only_on_a_terminal(bottle: Path) -> None:

@@ -44,14 +44,13 @@ def caged_walks(
     """(n_paths, n_waypoints, 2, 2) collision-free random walks from next to random cages' grasps."""
     rng = np.random.default_rng(seed)
     cages = analysis.maximal_cages if problem == "squeeze" else analysis.minimal_cages
-    if not cages:
+    if len(cages) == 0:
         return uniform_paths(analysis, n_paths, n_waypoints, seed)
     pick = rng.integers(len(cages), size=n_paths)
-    G = np.array([[c.grasp.u, c.grasp.v] for c in cages])[pick]
+    G = np.stack([cages.grasp_u[pick], cages.grasp_v[pick]], axis=1)
     d = G[:, 0] - G[:, 1]
     # move the fingers apart (squeeze) or together (stretch) by at most a quarter of the cage's margin
-    sep = np.array([c.grasp.separation for c in cages])[pick]
-    crit = np.array([c.d_plus if problem == "squeeze" else c.d_minus for c in cages])[pick]
+    sep, crit = cages.separation[pick], cages.critical[pick]
     s = np.minimum(spread, np.abs(crit - sep) / (8 * np.maximum(sep, 1e-300)))
     s = s if problem == "squeeze" else -s
     W = np.empty((n_paths, n_waypoints, 2, 2))

@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
+from urllib.parse import urlencode
 
-from fastapi import APIRouter, Depends, Request, Response
+from fastapi import APIRouter, Depends, Query, Request, Response
 from fastapi.concurrency import run_in_threadpool
+from fastapi.responses import StreamingResponse
 
-from service.catalog import Catalog
-from service.deps import CatalogDep, SettingsDep, require_api_key
+from service.catalog import DEFAULT_PAGE, CageQuery, Catalog
+from service.columnar import ARROW_STREAM
+from service.deps import JSON, CatalogDep, SettingsDep, read_body, require_api_key
 from service.errors import validation_error
 from service.schemas import (
     ErrorOut,
@@ -20,6 +23,7 @@ from service.schemas import (
     QueryIn,
     QueryOut,
 )
+from service.serialize import NDJSON
 from service.store import ObjectRecord
 
 _AUTH: dict[int | str, dict[str, Any]] = {
@@ -36,14 +40,19 @@ router = APIRouter(
 # The query route alone, included first (routes are matched in order): it checks the key itself.
 hot_router = APIRouter(prefix="/v1/objects", tags=["objects"])
 
-_JSON = "application/json"
+_JSON = JSON
 _Responses = dict[int | str, dict[str, Any]]
 _ERR: dict[str, Any] = {"model": ErrorOut}
 _NOT_FOUND: _Responses = {404: {**_ERR, "description": "Unknown object id"}}
 _NOT_READY: _Responses = {409: {**_ERR, "description": "The object is not ready (its status is in the body)"}}
 _BAD_BODY: _Responses = {
+    408: {**_ERR, "description": "The body did not arrive in time (the connection is closed)"},
     413: {**_ERR, "description": "The body is over the size limit (the limit is named)"},
+    415: {**_ERR, "description": "The body's Content-Type is not accepted (the types accepted are named)"},
     422: {**_ERR, "description": "Invalid input, or over a limit (what, and where, is named in the body)"},
+}
+_UNAVAILABLE: _Responses = {
+    503: {**_ERR, "description": "The store or the queue is unavailable (named in the body); see Retry-After"}
 }
 # Bodies this large are validated off the event loop.
 _INLINE_BODY_BYTES = 64 * 1024
@@ -52,11 +61,16 @@ _INLINE_BODY_BYTES = 64 * 1024
 _ON_COLLISION = ("report", "reject")
 
 
+def _body_openapi(model: type[Any]) -> dict[str, Any]:
+    """The spec of a JSON body that a route reads and validates itself."""
+    schema = model.model_json_schema()
+    assert "$defs" not in schema, f"{model.__name__} must stay a flat schema to be inlined"
+    return {"required": True, "content": {_JSON: {"schema": schema}}}
+
+
 def _query_openapi() -> dict[str, Any]:
     """The query route reads its request itself (the hot path: no dependency or parameter machinery per
     request), so its parameters, security and body are declared here for the spec."""
-    schema = QueryIn.model_json_schema()
-    assert "$defs" not in schema, "QueryIn must stay a flat schema to be inlined"
     on_collision = "report: in_collision=true with null d values; reject: 422 listing the indices"
     return {
         "parameters": [
@@ -70,7 +84,7 @@ def _query_openapi() -> dict[str, Any]:
             },
         ],
         "security": [{"APIKeyHeader": []}],
-        "requestBody": {"required": True, "content": {_JSON: {"schema": schema}}},
+        "requestBody": _body_openapi(QueryIn),
     }
 
 
@@ -99,7 +113,7 @@ def _status(record: ObjectRecord) -> ObjectStatus:
 @hot_router.post(
     "/{object_id}/queries",
     response_model=QueryOut,
-    responses={**_AUTH, **_NOT_FOUND, **_NOT_READY, **_BAD_BODY},
+    responses={**_AUTH, **_NOT_FOUND, **_NOT_READY, **_BAD_BODY, **_UNAVAILABLE},
     openapi_extra=_query_openapi(),
 )
 async def query_object(request: Request) -> Response:
@@ -112,7 +126,7 @@ async def query_object(request: Request) -> Response:
         )
     catalog: Catalog = request.app.state.catalog
     object_id = request.path_params["object_id"]
-    body = await request.body()
+    _, body = await read_body(request)
     reject = on_collision == "reject"
     if len(body) <= _INLINE_BODY_BYTES:
         result = catalog.query(object_id, body, reject)
@@ -129,21 +143,32 @@ async def query_object(request: Request) -> Response:
         200: {"model": ObjectAccepted, "description": "Already computed: status is ready"},
         202: {"description": "Accepted: queued or running; Location names the object"},
         **_BAD_BODY,
+        **_UNAVAILABLE,
     },
+    openapi_extra={"requestBody": _body_openapi(ObjectIn)},
 )
-def create_object(body: ObjectIn, response: Response, catalog: CatalogDep) -> ObjectAccepted:
-    """Upload an object; its id is the hash of its canonical geometry, radius and the solver's format version."""
-    record = catalog.submit(body)
+async def create_object(
+    request: Request, response: Response, catalog: CatalogDep, settings: SettingsDep
+) -> ObjectAccepted:
+    """Upload an object; its id is the hash of its canonical geometry, radius and the solver's format version.
+
+    A body larger than any valid object can be (``object_body_limit``) is refused before it is parsed."""
+    _, body = await read_body(request, max_bytes=settings.object_body_limit)
+    # Parsing, validating and hashing a large object takes a while: never on the event loop.
+    record = await run_in_threadpool(catalog.submit_json, body)
     response.headers["Location"] = _location(record.object_id)
     if record.state == "ready":
         response.status_code = 200
     return ObjectAccepted(object_id=record.object_id, status=record.state)  # type: ignore[arg-type]
 
 
-@router.get("/{object_id}", response_model=ObjectStatus, responses=_NOT_FOUND)
+@router.get("/{object_id}", response_model=ObjectStatus, responses={**_NOT_FOUND, **_UNAVAILABLE})
 async def get_object(object_id: str, response: Response, catalog: CatalogDep, settings: SettingsDep) -> ObjectStatus:
-    """The object's job: status, progress, sizes, error, cage counts and timings; Retry-After while not ready."""
-    record = catalog.record(object_id)
+    """The object's job: status, progress, sizes, error, cage counts and timings; Retry-After while not ready.
+
+    A queued job waiting for a worker service that is still compiling the solver's kernels says so in its
+    stage."""
+    record = catalog.status(object_id)
     if record.state in ("queued", "running"):
         response.headers["Retry-After"] = str(settings.retry_after)
     return _status(record)
@@ -156,20 +181,83 @@ def delete_object(object_id: str, catalog: CatalogDep) -> Response:
     return Response(status_code=204)
 
 
-def _cages_route(kind: Literal["maximal", "minimal"], model: type) -> None:
-    async def read_cages(object_id: str, catalog: CatalogDep) -> Response:
-        return Response(await run_in_threadpool(catalog.cages, object_id, kind), media_type=_JSON)
+_EXPORTS = (ARROW_STREAM, NDJSON)
+_CAGE_ITEM = {"maximal": "MaximalCage", "minimal": "MinimalCage"}
 
+
+def _export_type(accept: str | None) -> str | None:
+    """The export media type an ``Accept`` header asks for (Arrow first, then NDJSON), or None for a page."""
+    if not accept:
+        return None
+    asked = {part.split(";")[0].strip().lower() for part in accept.split(",")}
+    return next((t for t in _EXPORTS if t in asked), None)
+
+
+LimitQuery = Annotated[
+    int | None,
+    Query(ge=1, description=f"cages per page (default {DEFAULT_PAGE}, at most CAGING_MAX_PAGE); an export: at most"),
+]
+CursorQuery = Annotated[str | None, Query(description="continue after the page that gave this `next_cursor`")]
+OffsetQuery = Annotated[int | None, Query(ge=0, description="start at this position of the list (not with cursor)")]
+MinMarginQuery = Annotated[
+    float | None, Query(allow_inf_nan=False, description="only cages whose margin is at least this (object units)")
+]
+PiecesQuery = Annotated[bool, Query(description="include each cage's pieces")]
+
+
+def _cages_route(kind: Literal["maximal", "minimal"], model: type) -> None:
+    async def read_cages(
+        object_id: str,
+        request: Request,
+        catalog: CatalogDep,
+        limit: LimitQuery = None,
+        cursor: CursorQuery = None,
+        offset: OffsetQuery = None,
+        min_margin: MinMarginQuery = None,
+        pieces: PiecesQuery = True,
+    ) -> Response:
+        q = CageQuery(limit=limit, cursor=cursor, offset=offset, min_margin=min_margin, pieces=pieces)
+        export = _export_type(request.headers.get("accept"))
+        if export is not None:
+            # validate and select before the first byte is sent (errors are then still a 4xx)
+            chunks = await run_in_threadpool(catalog.cage_export, object_id, kind, q, export)
+            return StreamingResponse(chunks, media_type=export)
+
+        def link(next_cursor: str) -> str:
+            params = {"limit": limit, "cursor": next_cursor, "min_margin": min_margin}
+            query = {k: v for k, v in params.items() if v is not None}
+            if not pieces:
+                query["pieces"] = "false"
+            return f"{request.url.path}?{urlencode(query)}"
+
+        body, url = await run_in_threadpool(catalog.cage_page, object_id, kind, q, link)
+        headers = {"Link": f'<{url}>; rel="next"'} if url else None
+        return Response(body, media_type=_JSON, headers=headers)
+
+    critical = "d_plus" if kind == "maximal" else "d_minus"
     read_cages.__doc__ = (
-        f"The {kind} cages of a ready object: cage id, {'d_plus' if kind == 'maximal' else 'd_minus'}, "
-        "the grasp (u, v, separation) that realises it, and its pieces."
+        f"The {kind} cages of a ready object, strongest first (by margin): cage id (its rank), {critical}, "
+        "margin, the grasp (u, v, separation) and its pieces. A page (JSON) carries `total`, `has_more`, "
+        "`next_cursor` and `next` (also a `Link` header); `Accept: application/x-ndjson` or "
+        f"`{ARROW_STREAM}` streams every matching cage instead (docs/service.md gives the Arrow schema)."
     )
+    item = {"$ref": f"#/components/schemas/{_CAGE_ITEM[kind]}"}
     router.add_api_route(
         f"/{{object_id}}/{kind}-cages",
         read_cages,
         methods=["GET"],
         response_model=model,
-        responses={**_NOT_FOUND, **_NOT_READY},
+        responses={
+            200: {
+                "description": "A page of cages (JSON), or every matching cage (NDJSON or an Arrow IPC stream)",
+                "content": {
+                    NDJSON: {"schema": item},
+                    ARROW_STREAM: {"schema": {"type": "string", "format": "binary"}},
+                },
+            },
+            **_NOT_FOUND,
+            **_NOT_READY,
+        },
         name=f"{kind}_cages",
     )
 
