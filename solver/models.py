@@ -47,9 +47,16 @@ class CageModel(Protocol):
         """Compute the model of ``obj`` (the shared edge grid is given); ``progress(fraction, stage)``."""
         ...
 
+    def pieces(self, grid: EdgeGrid, U: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """For (N, 2) configurations known not to be in collision: the critical value of the piece each is in,
+        whatever its separation, and the piece's cage id or -1 (path checks need δ where w has not reached
+        it yet). Squeeze: caged iff id >= 0 and w < critical; stretch: iff id >= 0 and w > critical + tol."""
+        ...
+
     def query(self, grid: EdgeGrid, U: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """For (N, 2) configurations known not to be in collision: the critical value per row (d⁺ or d⁻) and
-        the cage id or -1. The value equals the separation w exactly where the id is -1."""
+        the cage id or -1. The value equals the separation w exactly where the id is -1 (built on
+        :meth:`pieces`)."""
         ...
 
     def arrays(self) -> dict[str, np.ndarray]:

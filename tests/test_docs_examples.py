@@ -28,3 +28,8 @@ def test_the_readme_library_example_shows_cages_and_their_numbers() -> None:
     assert q.squeeze_caged.tolist() == [True, False, False]  # type: ignore[attr-defined]
     assert q.stretch_caged.tolist() == [False, True, False]  # type: ignore[attr-defined]
     assert q.maximal_cage_id.tolist() == [0, -1, -1] and q.minimal_cage_id.tolist() == [-1, 0, -1]  # type: ignore[attr-defined]
+    r, plan, other = scope["r"], scope["plan"], scope["other"]
+    assert r.collision_free.tolist() == [True] and r.squeeze.caged_throughout.tolist() == [False]  # type: ignore[attr-defined]
+    assert r.squeeze.violation_segment.tolist() == [1] and round(r.squeeze.violation_t[0], 4) == 0.2586  # type: ignore[attr-defined]
+    assert plan.found and round(plan.margin, 4) == 0.0537  # type: ignore[attr-defined]
+    assert other.found and round(other.margin, 4) == 0.0895  # type: ignore[attr-defined]
