@@ -277,7 +277,7 @@ def test_caging_region_downloads_are_the_exact_region(server: Server, disc: tupl
     oid, res = disc
     url = f"{server.url}/v1/objects/{oid}/caging-region"
     u = ",".join(map(repr, U_TOP))
-    doc = httpx.get(url, params={"u": u}, headers={"Accept": "application/json"}).json()
+    doc = httpx.get(url, params={"u": u}, headers={"Accept": "application/json"}, timeout=60).json()
     region = res.caging_region(U_TOP)
     assert [c["cell"] for c in doc["cells"]] == region.cells.tolist()
     assert [c["d_plus"] for c in doc["cells"]] == region.d_plus.tolist() == pytest.approx([1.0] * len(region))
@@ -289,7 +289,7 @@ def test_caging_region_downloads_are_the_exact_region(server: Server, disc: tupl
     sure = np.linalg.norm(P - U_TOP, axis=1) < 1.0 - 2 * tol  # away from the tessellated balls' surfaces
     volumes = []
     for accept in ("model/gltf-binary", "model/stl"):
-        r = httpx.get(url, params={"u": u}, headers={"Accept": accept})
+        r = httpx.get(url, params={"u": u}, headers={"Accept": accept}, timeout=60)
         assert r.status_code == 200 and r.headers["content-type"] == accept
         loaded = trimesh.load(io.BytesIO(r.content), file_type="glb" if accept.endswith("binary") else "stl",
                               process=False)  # fmt: skip

@@ -14,6 +14,8 @@ import math
 from pathlib import Path
 from typing import Annotated, Any
 
+import numpy as np
+import orjson
 from fastapi import APIRouter, Depends, Query, Request, Response
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import FileResponse
@@ -232,27 +234,36 @@ async def object_caging_region(
         return Response(await run_in_threadpool(compute), media_type=_JSON)
     point = _point(u, 3)
     media_type = _region_type(request.headers.get("accept"))
-    key = f"caging-region:{media_type}:{point!r}:{tolerance!r}"
+    json_key = f"caging-region:{_JSON}:{point!r}:{tolerance!r}"
 
-    def mesh_region() -> bytes:
+    def region_json() -> bytes:
         try:
             region = analysis.caging_region(point)
         except solver.InvalidConfigurationError as exc:
             raise solver_error(exc) from None
         V, F = region.to_mesh(tolerance=tolerance * analysis.mesh.scale)
-        if media_type == _JSON:
-            cells = [
-                {"cell": c, "d_plus": d, "cage_id": i}
-                for c, d, i in zip(region.cells.tolist(), region.d_plus.tolist(), region.cage_id.tolist(), strict=True)
-            ]
-            doc = {
-                "u": list(point), "first_cell": region.first_cell, "cells": cells, "tolerance": tolerance,
-                "mesh": {"vertices": V, "faces": F},
-            }  # fmt: skip
-            return dumps(doc)
+        cells = [
+            {"cell": c, "d_plus": d, "cage_id": i}
+            for c, d, i in zip(region.cells.tolist(), region.d_plus.tolist(), region.cage_id.tolist(), strict=True)
+        ]
+        doc = {
+            "u": list(point), "first_cell": region.first_cell, "cells": cells, "tolerance": tolerance,
+            "mesh": {"vertices": V, "faces": F},
+        }  # fmt: skip
+        return dumps(doc)
+
+    def mesh_file() -> bytes:
+        # the region is computed once per point and tolerance (its JSON kept); the files are encoded from it
+        mesh = orjson.loads(_remember(loaded, json_key, region_json))["mesh"]
+        V = np.asarray(mesh["vertices"], dtype=np.float64).reshape(-1, 3)
+        F = np.asarray(mesh["faces"], dtype=np.int64).reshape(-1, 3)
         return solver.mesh_file(V, F, "stl" if media_type == _STL else "glb")
 
-    data = await run_in_threadpool(_remember, loaded, key, mesh_region)
+    if media_type == _JSON:
+        data = await run_in_threadpool(_remember, loaded, json_key, region_json)
+    else:
+        key = f"caging-region:{media_type}:{point!r}:{tolerance!r}"
+        data = await run_in_threadpool(_remember, loaded, key, mesh_file)
     return Response(data, media_type=media_type)
 
 
