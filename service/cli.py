@@ -324,9 +324,14 @@ def _add_render(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--resolution", type=int, default=128, help="caging-region raster cells along the longer side")
     p.add_argument("--region-json", metavar="REGION.json", help="with --u: also write the caging region as JSON")
-    p.add_argument("--width", type=int, default=720, help="plot width in pixels")
+    p.add_argument("--width", type=int, default=720, help="plot width in pixels (100 to 4000)")
     p.add_argument("--no-labels", action="store_true", help="do not label the grasps with d+ / d-")
-    p.add_argument("--top", type=_positive, default=10, metavar="K", help="a mesh: the K strongest cages' grasps")
+    p.add_argument(
+        "--top",
+        type=_positive,
+        metavar="K",
+        help="draw the K strongest cages of each kind (SVG: 20, at most 500; mesh: 10)",
+    )
     p.add_argument(
         "--tolerance", type=float, default=1e-3, help="a mesh: the region's balls within this fraction of its diagonal"
     )
@@ -345,7 +350,8 @@ def _run_render_mesh(args: argparse.Namespace, mesh: Any) -> int:
         raise CommandError(f"--u: a mesh needs x,y,z, got {len(args.u)} numbers")
     analysis = _analyze(args, maximal=True, minimal=False, obj=mesh)
     try:
-        glb = solver.render_gltf(analysis, top=args.top, u=args.u, tolerance=args.tolerance * analysis.mesh.scale)
+        top = 10 if args.top is None else args.top
+        glb = solver.render_gltf(analysis, top=top, u=args.u, tolerance=args.tolerance * analysis.mesh.scale)
     except solver.CagingError as exc:
         raise CommandError(str(exc)) from None
     _write_out(glb, args.output)
@@ -359,7 +365,7 @@ def _run_render(args: argparse.Namespace) -> int:
         raise CommandError("--region-json needs --u")
     import solver
     from solver.region import caging_region
-    from solver.render import render_svg
+    from solver.render import DEFAULT_TOP, render_svg
 
     obj = _load(args.object)
     if isinstance(obj, solver.Mesh):
@@ -373,8 +379,9 @@ def _run_render(args: argparse.Namespace) -> int:
     try:
         region = caging_region(analysis, args.u, args.resolution) if args.u is not None else None
         svg = render_svg(
-            analysis, queries=queries, region=region, labels=not args.no_labels, width=args.width, title=args.object
-        )
+            analysis, queries=queries, region=region, labels=not args.no_labels, width=args.width, title=args.object,
+            top=DEFAULT_TOP if args.top is None else args.top,
+        )  # fmt: skip
     except solver.CagingError as exc:
         raise CommandError(str(exc)) from None
     if region is not None and args.region_json:
@@ -525,8 +532,9 @@ COMMANDS: list[Command] = [
     Command("query", "answer caging queries for finger configurations", _add_query, _run_query),
     Command("serve", "run the HTTP API (and, in the embedded mode, a worker)", _add_serve, _run_serve),
     Command("worker", "run job workers (scale-out mode: as many as needed)", _add_worker, _run_worker),
-    Command("render", "draw an object's cages (and a caging region): SVG, or a mesh's glTF scene", _add_render,
-            _run_render),
+    Command(
+        "render", "draw an object's cages (and a caging region): SVG, or a mesh's glTF scene", _add_render, _run_render
+    ),
 ]
 
 

@@ -20,7 +20,7 @@ from .analysis import Analysis
 from .errors import InvalidConfigurationError
 from .region import CagingRegion, default_bounds
 
-__all__ = ["render_svg", "COLORS", "query_outcome"]
+__all__ = ["render_svg", "COLORS", "query_outcome", "DEFAULT_TOP", "MAX_TOP", "DEFAULT_WIDTH", "MIN_WIDTH", "MAX_WIDTH"]
 
 #: Colours by meaning; the legend shows the ones a picture uses.
 COLORS: dict[str, str] = {
@@ -36,13 +36,19 @@ COLORS: dict[str, str] = {
     "u": "#e67700",
 }
 
-_LEGEND_WIDTH = 230
+#: The strongest cages of each kind drawn by default, and at most; the picture says how many more there are.
+DEFAULT_TOP, MAX_TOP = 20, 500
+#: Pixels across the longer side of the plot: default and bounds.
+DEFAULT_WIDTH, MIN_WIDTH, MAX_WIDTH = 720, 100, 4000
+
+_LEGEND_WIDTH = 250
 _LEGEND_ROW = 18
 _MARGIN = 16
 _PAD = 1.02  # the plotted box is the points' bounding box grown by 2 %
 _FINGER_PX = 3.5
 _FONT_PX = 11
-_LABEL_STEPS = 6
+_LABEL_ALONG = (0.5, 0.35, 0.65, 0.2, 0.8)  # where along the grasp a label may sit (fraction from u to v)
+_LABEL_STEPS = 8  # offsets from the grasp, on each side (beyond the first, a leader line joins label and grasp)
 
 
 def query_outcome(in_collision: bool, squeeze_caged: bool, stretch_caged: bool) -> str:
@@ -66,10 +72,16 @@ def render_svg(
     maximal: bool = True,
     minimal: bool = True,
     labels: bool = True,
-    width: int = 720,
+    top: int = DEFAULT_TOP,
+    width: int = DEFAULT_WIDTH,
     title: str | None = None,
 ) -> str:
-    """An SVG picture of ``analysis``.
+    """An SVG picture of ``analysis``: its polygons and its ``top`` strongest cages of each kind.
+
+    Size and time are bounded whatever the number of cages: only the first ``top`` rows of each (ranked)
+    cage table are drawn, labels are placed greedily where they overlap no other label (a label that finds no
+    free place is left out; the cage's ``<title>`` still holds its value), and the legend says how many cages
+    there are and how many more were not drawn.
 
     Parameters
     ----------
@@ -83,10 +95,12 @@ def render_svg(
     maximal, minimal : bool
         Draw the maximal cages (squeeze grasps, labelled d⁺) and the minimal cages (stretch grasps, d⁻).
     labels : bool
-        Write the d⁺ / d⁻ label beside each grasp.
+        Write the d⁺ / d⁻ label beside each drawn grasp (where it overlaps no other label).
+    top : int
+        Draw the ``top`` strongest cages of each kind (0 … ``MAX_TOP``; default ``DEFAULT_TOP``).
     width : int
-        Pixels across the longer side of the plot (its other side follows the aspect; the legend is added
-        to the right).
+        Pixels across the longer side of the plot (``MIN_WIDTH`` … ``MAX_WIDTH``; its other side follows the
+        aspect; the legend is added to the right).
     title : str, optional
         The picture's ``<title>``.
 
@@ -94,10 +108,17 @@ def render_svg(
     -------
     str
         The SVG document.
+
+    Raises
+    ------
+    InvalidConfigurationError
+        For ``top`` or ``width`` out of bounds, or queries not of shape (N, 2, 2).
     """
+    top, width = _bounded("top", top, 0, MAX_TOP), _bounded("width", width, MIN_WIDTH, MAX_WIDTH)
     obj = analysis.object
-    max_cages = list(analysis.maximal_cages) if maximal else []
-    min_cages = list(analysis.minimal_cages) if minimal else []
+    tables = {"maximal": analysis.maximal_cages, "minimal": analysis.minimal_cages}
+    drawn = {"maximal": maximal, "minimal": minimal}
+    shown = {k: t[: min(top, len(t))] if drawn[k] else t[:0] for k, t in tables.items()}
     configs = _configs(queries)
     outcomes: list[str] = []
     if len(configs):
@@ -107,24 +128,29 @@ def render_svg(
             for c, s, t in zip(q.in_collision, q.squeeze_caged, q.stretch_caged, strict=True)
         ]
 
+    # the frame holds every cage's grasp (drawn or not), so that it does not depend on ``top``
     x0, y0, x1, y1 = default_bounds(analysis)  # room for the default caging regions
     pts = [obj.vertices, np.array([[x0, y0], [x1, y1]])]
-    for g in [c.grasp for c in max_cages] + [c.grasp for c in min_cages]:
-        pts.append(np.array([g.u, g.v], dtype=np.float64))
+    for k, t in tables.items():
+        if drawn[k] and len(t):
+            g = np.concatenate([t.grasp_u, t.grasp_v])
+            pts.append(np.array([g.min(axis=0), g.max(axis=0)]))
     pts.append(configs.reshape(-1, 2))
     if region is not None:
         x0, y0, x1, y1 = region.bounds
         pts.append(np.array([[x0, y0], [x1, y1]]))
-    legend = _legend_rows(analysis, len(max_cages), len(min_cages), outcomes, region)
+    counts = {k: (len(shown[k]), len(tables[k])) for k in tables if drawn[k]}
+    legend = _legend_rows(analysis, counts, outcomes, region)
     view = _View(np.concatenate(pts), width, min_height=2 * _MARGIN + _LEGEND_ROW * len(legend))
 
     out: list[str] = []
     w_total, h_total = width + _LEGEND_WIDTH, view.height
+    totals = "".join(f' data-{k}-total="{n}" data-{k}-shown="{m}"' for k, (m, n) in counts.items())
     out.append(
         f'<svg xmlns="http://www.w3.org/2000/svg" width="{w_total}" height="{h_total}" '
         f'viewBox="0 0 {w_total} {h_total}" class="caging-picture" '
         f'data-method={quoteattr(str(analysis.method))} data-finger-radius="{_num(analysis.finger_radius)}" '
-        f'data-scale="{_num(view.s)}">'
+        f'data-scale="{_num(view.s)}" data-top="{top}"{totals}>'
     )
     out.append(f"<title>{escape(title or 'two-finger cages')}</title>")
     out.append(_STYLE)
@@ -141,26 +167,24 @@ def render_svg(
 
     r = _FINGER_PX / view.s
     text: list[str] = []
-    placed = _Placed()
-    for kind, cages, sym, key in (
-        ("maximal", max_cages, "d⁺", "d_plus"),
-        ("minimal", min_cages, "d⁻", "d_minus"),
-    ):
+    placed = _Placed((0.0, 0.0, float(width), float(view.height)))
+    for kind, sym, key in (("maximal", "d⁺", "d-plus"), ("minimal", "d⁻", "d-minus")):
+        t = shown[kind]
         out.append(f'<g class="{kind}-cages" id="{kind}-cages">')
-        for c in cages:
-            d = float(getattr(c, key))
-            u, v = c.grasp.u, c.grasp.v
+        for cid, d, u, v, w in zip(
+            t.cage_id.tolist(), t.critical.tolist(), t.grasp_u.tolist(), t.grasp_v.tolist(), t.separation.tolist(),
+            strict=True,
+        ):  # fmt: skip
             label = f"{sym} = {_fmt(d)}"
-            sep = _fmt(c.grasp.separation)
             out.append(
-                f'<g class="{kind}-cage" id="{kind}-cage-{c.cage_id}" data-cage-id="{c.cage_id}" '
-                f'data-{key.replace("_", "-")}="{_num(d)}" data-u="{_num(u[0])},{_num(u[1])}" '
-                f'data-v="{_num(v[0])},{_num(v[1])}" data-separation="{_num(c.grasp.separation)}">'
-                f"<title>{escape(f'{kind} cage {c.cage_id}: {label}, grasp separation {sep}')}</title>"
+                f'<g class="{kind}-cage" id="{kind}-cage-{cid}" data-cage-id="{cid}" '
+                f'data-{key}="{_num(d)}" data-u="{_num(u[0])},{_num(u[1])}" '
+                f'data-v="{_num(v[0])},{_num(v[1])}" data-separation="{_num(w)}">'
+                f"<title>{escape(f'{kind} cage {cid}: {label}, grasp separation {_fmt(w)}')}</title>"
                 f"{_segment('grasp', u, v)}{_dot('finger', u, r)}{_dot('finger', v, r)}</g>"
             )
             if labels:
-                text.append(_label(kind, c.cage_id, label, u, v, view, placed))
+                text.extend(_label(kind, cid, label, u, v, view, placed))
         out.append("</g>")
 
     if len(configs):
@@ -181,6 +205,13 @@ def render_svg(
     out.extend(_legend(legend, width))
     out.append("</svg>")
     return "\n".join(out) + "\n"
+
+
+def _bounded(name: str, value: Any, lo: int, hi: int) -> int:
+    """``value`` as an int in [lo, hi]; an InvalidConfigurationError naming the parameter otherwise."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or not lo <= int(value) <= hi:
+        raise InvalidConfigurationError(f"{name} must be an integer from {lo} to {hi}, got {value!r}")
+    return int(value)
 
 
 # --- pieces of the picture -----------------------------------------------------------------------------
@@ -207,11 +238,13 @@ class _View:
 
 
 class _Placed:
-    """Pixel boxes of the labels placed so far, bucketed on a coarse grid so that a test is O(1)."""
+    """Pixel boxes of the labels placed so far, bucketed on a coarse grid so that a test is O(1); a box fits
+    when it lies inside ``frame`` (the plot) and overlaps none of them."""
 
     _CELL = 64.0
 
-    def __init__(self) -> None:
+    def __init__(self, frame: tuple[float, float, float, float]) -> None:
+        self._frame = frame
         self._buckets: dict[tuple[int, int], list[tuple[float, float, float, float]]] = {}
 
     def _keys(self, box: tuple[float, float, float, float]) -> list[tuple[int, int]]:
@@ -222,8 +255,11 @@ class _Placed:
             for j in range(math.floor(box[1] / c), math.floor(box[3] / c) + 1)
         ]
 
-    def overlaps(self, box: tuple[float, float, float, float]) -> bool:
-        return any(
+    def fits(self, box: tuple[float, float, float, float]) -> bool:
+        f = self._frame
+        if box[0] < f[0] or box[1] < f[1] or box[2] > f[2] or box[3] > f[3]:
+            return False
+        return not any(
             b[0] < box[2] and box[0] < b[2] and b[1] < box[3] and box[1] < b[3]
             for k in self._keys(box)
             for b in self._buckets.get(k, ())
@@ -234,25 +270,46 @@ class _Placed:
             self._buckets.setdefault(k, []).append(box)
 
 
-def _label(kind: str, cage_id: int, label: str, u: Any, v: Any, view: _View, placed: _Placed) -> str:
-    """A label beside the grasp segment's midpoint, offset along its normal (upwards) in pixels, and pushed
-    further along it past the labels already ``placed`` (a few steps at most; then it may overlap)."""
+def label_box(x: float, y: float, text: str) -> tuple[float, float, float, float]:
+    """The pixel box (x0, y0, x1, y1) a label of ``text`` anchored (middle, baseline) at (x, y) is taken to
+    cover: about 0.6 em per character, 1.2 em high."""
+    half_w, h = 0.3 * _FONT_PX * len(text), 1.2 * _FONT_PX
+    return (x - half_w, y - h, x + half_w, y + 0.25 * _FONT_PX)
+
+
+def _label(kind: str, cage_id: int, label: str, u: Any, v: Any, view: _View, placed: _Placed) -> list[str]:
+    """A label beside the grasp segment: the first free place among a few points along it (its midpoint
+    first), each offset along the segment's normal on either side by a few steps (greedy, in rank order; a
+    label moved off its grasp gets a leader line to it). No label (an empty list) when every place overlaps
+    a label already ``placed`` or leaves the plot."""
     (ax, ay), (bx, by) = view.px(u), view.px(v)
-    mx, my = (ax + bx) / 2, (ay + by) / 2
     dx, dy = bx - ax, by - ay
     n = math.hypot(dx, dy)
     nx, ny = (-dy / n, dx / n) if n > 0 else (0.0, -1.0)
     if ny > 0:
         nx, ny = -nx, -ny
-    half_w, half_h = 0.3 * _FONT_PX * len(label), 0.6 * _FONT_PX
     for step in range(_LABEL_STEPS):
         off = 7 + step * (_FONT_PX + 2)
-        x, y = mx + off * nx, my + off * ny
-        box = (x - half_w, y - 2 * half_h, x + half_w, y)
-        if not placed.overlaps(box):
-            break
-    placed.add(box)
-    return f'<text class="label {kind}-label" data-cage-id="{cage_id}" x="{x:.1f}" y="{y:.1f}">{escape(label)}</text>'
+        for f in _LABEL_ALONG:
+            mx, my = ax + f * dx, ay + f * dy
+            for side in (1.0, -1.0):
+                x, y = mx + side * off * nx, my + side * off * ny + (0.0 if side > 0 else _FONT_PX)
+                box = label_box(x, y, label)
+                if placed.fits(box):
+                    placed.add(box)
+                    out = []
+                    if step:
+                        ex, ey = x - side * nx * 0.6 * _FONT_PX, (box[1] + box[3]) / 2 - side * ny * 0.6 * _FONT_PX
+                        out.append(
+                            f'<line class="leader {kind}-leader" data-cage-id="{cage_id}" x1="{mx:.1f}" '
+                            f'y1="{my:.1f}" x2="{ex:.1f}" y2="{ey:.1f}"/>'
+                        )
+                    out.append(
+                        f'<text class="label {kind}-label" data-cage-id="{cage_id}" x="{x:.1f}" y="{y:.1f}">'
+                        f"{escape(label)}</text>"
+                    )
+                    return out
+    return []
 
 
 def _region(region: CagingRegion) -> list[str]:
@@ -276,34 +333,45 @@ def _region(region: CagingRegion) -> list[str]:
 
 
 def _legend_rows(
-    analysis: Analysis, n_max: int, n_min: int, outcomes: list[str], region: CagingRegion | None
-) -> list[tuple[str, str, str]]:
-    """(colour key, mark, text) per legend entry: what the picture shows, with counts."""
+    analysis: Analysis, counts: dict[str, tuple[int, int]], outcomes: list[str], region: CagingRegion | None
+) -> list[tuple[str, str, str, str]]:
+    """(colour key, mark, text, attributes) per legend entry: what the picture shows, with counts; ``counts``
+    maps each kind drawn to (cages shown, cages in all), and a kind with more cages than shown gets a note
+    row (``data-shown``, ``data-total``, ``data-more``)."""
     n_poly = len(analysis.object.polygons)
     obj = f"object ({n_poly} polygon{'s' if n_poly != 1 else ''})"
     if analysis.finger_radius:
         obj = f"object grown by finger radius {_fmt(analysis.finger_radius)}"
-    rows = [
-        ("object", "swatch", obj),
-        ("maximal", "grasp", f"maximal cage (squeeze, d⁺): {n_max}"),
-        ("minimal", "grasp", f"minimal cage (stretch, d⁻): {n_min}"),
-    ]
+    rows = [("object", "swatch", obj, "")]
+    for kind, what in (("maximal", "squeeze, d⁺"), ("minimal", "stretch, d⁻")):
+        if kind in counts:
+            shown, total = counts[kind]
+            rows.append((kind, "grasp", f"{kind} cages ({what}): {total:,}", ""))
+            if shown < total:
+                more = total - shown
+                attrs = f' data-shown="{shown}" data-total="{total}" data-more="{more}"'
+                rows.append((kind, "note", f"{shown:,} strongest shown, {more:,} more", attrs))
     if region is not None:
-        rows.append(("u", "dot", "first finger u"))
-        rows.append(("squeeze", "swatch", "v squeeze-caged with u"))
-        rows.append(("stretch", "swatch", "v stretch-caged with u"))
+        rows.append(("u", "dot", "first finger u", ""))
+        rows.append(("squeeze", "swatch", "v squeeze-caged with u", ""))
+        rows.append(("stretch", "swatch", "v stretch-caged with u", ""))
     for res in _OUTCOME_TEXT:
         k = outcomes.count(res)
         if k:
-            rows.append((res, "grasp", f"query {_OUTCOME_TEXT[res]}: {k}"))
+            rows.append((res, "grasp", f"query {_OUTCOME_TEXT[res]}: {k}", ""))
     return rows
 
 
-def _legend(rows: list[tuple[str, str, str]], width: int) -> list[str]:
+def _legend(rows: list[tuple[str, str, str, str]], width: int) -> list[str]:
     out = [f'<g class="legend" id="legend" transform="translate({width + 4},{_MARGIN})">']
-    for i, (key, mark, text) in enumerate(rows):
+    for i, (key, mark, text, attrs) in enumerate(rows):
         y = 8 + _LEGEND_ROW * i
         col = COLORS[key]
+        if mark == "note":  # how many cages of a kind are not drawn (the counts in ``attrs``)
+            out.append(
+                f'<g class="more-note" data-kind="{key}"{attrs}><text x="24" y="{y + 4}">{escape(text)}</text></g>'
+            )
+            continue
         if mark == "swatch":
             sym = f'<rect x="0" y="{y - 5}" width="18" height="10" fill="{col}" fill-opacity="0.6" stroke="{col}"/>'
         elif mark == "dot":
@@ -345,7 +413,9 @@ _STYLE = (
     f"font-size:{_FONT_PX}px}}"
     f".label{{text-anchor:middle;paint-order:stroke;stroke:#ffffff;stroke-width:3px}}"
     f".maximal-label{{fill:{COLORS['maximal']}}}.minimal-label{{fill:{COLORS['minimal']}}}"
-    ".legend text{fill:#212529}"
+    ".leader{stroke-width:0.6px;stroke-opacity:0.6}"
+    f".maximal-leader{{stroke:{COLORS['maximal']}}}.minimal-leader{{stroke:{COLORS['minimal']}}}"
+    ".legend text{fill:#212529}.more-note text{fill:#495057;font-style:italic}"
     ".world *{vector-effect:non-scaling-stroke}"
     "</style>"
 )

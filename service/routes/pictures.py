@@ -4,8 +4,8 @@ and ``/mesh.html``.
 The API routes read a ready object's analysis from the catalog and call the solver's ``render`` and ``region``
 modules (2D) or ``scene3d`` and ``region3d`` (meshes); the viewers are the static pages in ``service/static``
 (no build step; the 3D one runs three.js, vendored under ``static/vendor/three``), which talk to the API like
-any other client. Pictures other than the default SVG are cached per loaded object under a key of their
-(bounded) parameters, at most ``_CACHED_PICTURES`` of them.
+any other client. Every picture is cached per loaded object under a key of all its (bounded) parameters: the
+default SVG for as long as the object stays loaded, at most ``_CACHED_PICTURES`` others.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from service.errors import ApiError, solver_error
 from service.schemas import ErrorOut
 from service.serialize import dumps
 from solver.region import DEFAULT_RESOLUTION, MAX_RESOLUTION, caging_region
-from solver.render import render_svg
+from solver.render import DEFAULT_TOP, DEFAULT_WIDTH, MAX_TOP, MAX_WIDTH, MIN_WIDTH, render_svg
 
 __all__ = ["router", "STATIC_DIR"]
 
@@ -41,7 +41,7 @@ _DEFAULT_SVG = "render.svg"  # the key of the default picture in the loaded obje
 _CACHED_PICTURES = 16  # other pictures kept per loaded object (the oldest dropped first)
 #: Ball tessellation of exported caging regions, relative to the mesh's bounding-box diagonal.
 DEFAULT_TOLERANCE, MIN_TOLERANCE, MAX_TOLERANCE = 1e-3, 1e-3, 0.1
-MAX_TOP = 100
+MAX_SCENE_TOP = 100
 
 router = APIRouter()
 
@@ -156,35 +156,44 @@ async def render_object(
     settings: SettingsDep,
     maximal: Annotated[bool, Query(description="draw the maximal cages (squeeze grasps, d⁺)")] = True,
     minimal: Annotated[bool, Query(description="draw the minimal cages (stretch grasps, d⁻)")] = True,
-    labels: Annotated[bool, Query(description="label each grasp with its d⁺ / d⁻")] = True,
-    width: Annotated[int, Query(ge=100, le=4000, description="pixels across the plot's longer side")] = 720,
+    labels: Annotated[bool, Query(description="label the drawn grasps with their d⁺ / d⁻ (where labels fit)")] = True,
+    top: Annotated[
+        int,
+        Query(
+            ge=0, le=MAX_TOP, description="draw the strongest `top` cages of each kind (the picture says how many more)"
+        ),
+    ] = DEFAULT_TOP,
+    width: Annotated[
+        int, Query(ge=MIN_WIDTH, le=MAX_WIDTH, description="pixels across the plot's longer side")
+    ] = DEFAULT_WIDTH,
     u: Annotated[str | None, Query(description="also draw the caging region of finger 1 at `x,y`")] = None,
     resolution: ResolutionQuery = DEFAULT_RESOLUTION,
 ) -> Response:
-    """An SVG picture of a ready object: its polygons, each maximal cage as its squeeze grasp labelled with
-    d⁺, each minimal cage as its stretch grasp labelled with d⁻, and optionally the caging region of the
-    second finger for a first finger at ``u``. Elements carry ids, classes and data- attributes."""
+    """An SVG picture of a ready object: its polygons, its ``top`` strongest maximal cages as their squeeze
+    grasps labelled with d⁺ and minimal cages as their stretch grasps labelled with d⁻ (labels that would
+    overlap are left out; the legend says how many cages there are and how many more were not drawn), and
+    optionally the caging region of the second finger for a first finger at ``u``. Size and time are bounded
+    whatever the number of cages. Elements carry ids, classes and data- attributes (docs/pictures.md)."""
     loaded = catalog.ready(object_id)
     if loaded.analysis.dim == 3:
         raise _unsupported("render.svg draws planar objects: the picture of a mesh is its scene.glb")
-    default = maximal and minimal and labels and width == 720 and u is None
-    if default and _DEFAULT_SVG in loaded.rendered:
-        return Response(loaded.rendered[_DEFAULT_SVG], media_type=_SVG)
+    point = _point(u) if u is not None else None
+    key = _DEFAULT_SVG  # the default picture; any other is cached under all of its parameters
+    if (maximal, minimal, labels, top, width, point) != (True, True, True, DEFAULT_TOP, DEFAULT_WIDTH, None):
+        region_key = "" if point is None else f":u={point!r}:resolution={resolution}"
+        key = f"{_DEFAULT_SVG}:{int(maximal)}{int(minimal)}{int(labels)}:top={top}:width={width}{region_key}"
 
     def draw() -> bytes:
         region = None
-        if u is not None:
-            region = _region(loaded.analysis, _point(u), resolution, settings.max_batch, exact=True)
+        if point is not None:
+            region = _region(loaded.analysis, point, resolution, settings.max_batch, exact=True)
         svg = render_svg(
-            loaded.analysis, region=region, maximal=maximal, minimal=minimal, labels=labels, width=width,
+            loaded.analysis, region=region, maximal=maximal, minimal=minimal, labels=labels, top=top, width=width,
             title=f"object {object_id}",
         )  # fmt: skip
         return svg.encode()
 
-    data = await run_in_threadpool(draw)
-    if default:
-        loaded.rendered[_DEFAULT_SVG] = data
-    return Response(data, media_type=_SVG)
+    return Response(await run_in_threadpool(_remember, loaded, key, draw), media_type=_SVG)
 
 
 _REGION_CONTENT = {
@@ -280,7 +289,7 @@ async def object_caging_region(
 async def object_scene(
     object_id: str,
     catalog: CatalogDep,
-    top: Annotated[int, Query(ge=0, le=MAX_TOP, description="draw the grasps of this many strongest cages")] = 10,
+    top: Annotated[int, Query(ge=0, le=MAX_SCENE_TOP, description="draw the grasps of this many strongest cages")] = 10,
     u: U3Query = None,
     tolerance: ToleranceQuery = DEFAULT_TOLERANCE,
 ) -> Response:
