@@ -13,11 +13,13 @@ from typing import Any
 import httpx
 import pytest
 from _service_server import REPO, U_SHAPE, Server
+from shapes import spiky_star
 
 import solver
 from service.client import CagingClient
+from service.routes.pictures import svg_key
 from solver.region import caging_region
-from solver.render import render_svg
+from solver.render import DEFAULT_TOP, DEFAULT_WIDTH, MAX_TOP, MAX_WIDTH, MIN_WIDTH, render_svg
 
 API_KEY = "pictures-key"
 U = (0.9, 0.5)  # on the U's floor: a squeeze region under the bottom wall
@@ -70,6 +72,57 @@ def test_render_svg_is_the_solvers_picture(server: Server, ready_id: str, refere
     region = caging_region(reference, U, 32)
     assert region.exact_squeeze is not None
     assert [float(p.get("data-d-plus", "nan")) for p in paths] == [p.value for p in region.exact_squeeze]
+
+
+@pytest.fixture(scope="module")
+def star(server: Server) -> tuple[str, solver.Analysis]:
+    """A small cage-rich object (spiky_star(60): hundreds of cages) on the server, and its analysis here."""
+    polygons = [spiky_star(60)]
+    with CagingClient(server.url, api_key=API_KEY) as client:
+        oid = client.upload(polygons).object_id
+        client.wait_ready(oid, timeout=60)
+    return oid, solver.analyze(solver.make_object(polygons).canonical_polygons())
+
+
+def test_render_svg_top_and_width_are_bounded_and_each_picture_its_own(
+    server: Server, star: tuple[str, solver.Analysis]
+) -> None:
+    oid, reference = star
+    assert len(reference.maximal_cages) > MAX_TOP // 2
+    path = f"/v1/objects/{oid}/render.svg"
+    seen: set[bytes] = set()
+    for params in (
+        {},
+        {"top": 0},
+        {"top": 3},
+        {"top": MAX_TOP},
+        {"top": 3, "width": 500},
+        {"top": 3, "labels": "false"},
+    ):
+        r = _get(server, path, **params)
+        assert r.status_code == 200, r.text
+        kwargs = {k: (v == "true" if isinstance(v, str) else v) for k, v in params.items()}
+        assert r.text == render_svg(reference, title=f"object {oid}", **kwargs)  # type: ignore[arg-type]
+        assert _get(server, path, **params).content == r.content  # the cached copy
+        seen.add(r.content)
+        shown = min(int(params.get("top", DEFAULT_TOP)), len(reference.maximal_cages))
+        assert r.text.count('class="maximal-cage"') == shown
+    assert len(seen) == 6  # no variant is served another's picture
+    for name, value in (("top", -1), ("top", MAX_TOP + 1), ("width", MIN_WIDTH - 1), ("width", MAX_WIDTH + 1)):
+        err = _error(_get(server, path, **{name: value}), 422, "invalid_request")
+        assert name in json.dumps(err)
+
+
+def test_every_render_parameter_is_in_the_cache_key() -> None:
+    base = dict(maximal=True, minimal=True, labels=True, top=DEFAULT_TOP, width=DEFAULT_WIDTH, u=None, resolution=96)
+    assert svg_key(**base) == "render.svg"  # type: ignore[arg-type]
+    variants = [
+        {"maximal": False}, {"minimal": False}, {"labels": False}, {"top": 5}, {"width": 721}, {"u": (0.5, 0.5)},
+        {"u": (0.5, 0.25)}, {"u": (0.5, 0.5), "resolution": 64},
+    ]  # fmt: skip
+    keys = [svg_key(**{**base, **v}) for v in variants]  # type: ignore[arg-type]
+    assert len(set(keys)) == len(keys) and "render.svg" not in keys
+    assert svg_key(**{**base, "resolution": 64}) == "render.svg"  # type: ignore[arg-type]  # no region: unused
 
 
 def test_caging_region_is_the_solvers_region(server: Server, ready_id: str, reference: solver.Analysis) -> None:
@@ -156,3 +209,16 @@ def test_cli_render(tmp_path: Path, reference: solver.Analysis) -> None:
     assert inside.returncode == 2 and "inside the object" in inside.stderr and inside.stdout == ""
     assert _caging("render", str(obj), "--region-json", str(region_json)).returncode == 2
     assert _caging("render", str(obj), "--u", "1").returncode == 2
+
+
+def test_cli_render_top(tmp_path: Path, star: tuple[str, solver.Analysis]) -> None:
+    _, reference = star
+    obj = tmp_path / "star.json"
+    obj.write_text(json.dumps({"polygons": solver.make_object([spiky_star(60)]).canonical_polygons()}))
+    top3 = _caging("render", str(obj), "--top", "3", "--width", "400")
+    assert top3.returncode == 0, top3.stderr
+    assert top3.stdout == render_svg(reference, top=3, width=400, title=str(obj))
+    assert 'data-more="' + str(len(reference.maximal_cages) - 3) + '"' in top3.stdout
+    for bad in (["--top", str(MAX_TOP + 1)], ["--width", "99"], ["--top", "0"]):
+        done = _caging("render", str(obj), *bad)
+        assert done.returncode == 2 and done.stdout == "", done.stderr

@@ -10,10 +10,11 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 from oracle import load_case
+from shapes import spiky_star
 
 import solver
 from solver.region import caging_region, default_bounds
-from solver.render import query_outcome, render_svg
+from solver.render import DEFAULT_TOP, MAX_TOP, MAX_WIDTH, MIN_WIDTH, label_box, query_outcome, render_svg
 
 SVG = "{http://www.w3.org/2000/svg}"
 
@@ -204,3 +205,100 @@ def test_disc_fingers_and_no_cages() -> None:
 def test_bad_queries_are_a_configuration_error(key: solver.Analysis) -> None:
     with pytest.raises(solver.InvalidConfigurationError):
         render_svg(key, queries=[[0, 0], [1, 1]])
+
+
+# --- cage-rich objects: the top K, the "more" note, bounded size ----------------------------------------
+
+
+@pytest.fixture(scope="module")
+def star() -> solver.Analysis:
+    """The cage-rich family at n = 1,000: 124,250 maximal cages."""
+    return solver.analyze([spiky_star(1000)])
+
+
+def _label_boxes(root: ET.Element) -> list[tuple[float, float, float, float]]:
+    return [
+        label_box(float(t.get("x", "nan")), float(t.get("y", "nan")), t.text or "") for t in _by_class(root, "label")
+    ]
+
+
+def test_a_cage_rich_picture_is_bounded_and_draws_the_strongest(star: solver.Analysis) -> None:
+    n = len(star.maximal_cages)
+    assert n > 100_000
+    for top, width, bound in ((DEFAULT_TOP, 720, 200_000), (MAX_TOP, MAX_WIDTH, 1_000_000)):
+        svg = render_svg(star, top=top, width=width)
+        assert len(svg.encode()) < bound
+        root = _parse(svg)
+        groups = _by_class(root, "maximal-cage")
+        assert [int(g.get("data-cage-id", -1)) for g in groups] == list(range(top))  # the strongest, in rank order
+        table = star.maximal_cages[:top]
+        assert [float(g.get("data-d-plus", "nan")) for g in groups] == table.d_plus.tolist()
+        assert [_pair(g.get("data-u")) for g in groups] == [tuple(p) for p in table.grasp_u.tolist()]
+        assert root.get("data-maximal-total") == str(n) and root.get("data-maximal-shown") == str(top)
+        (note,) = _by_class(root, "more-note")
+        assert note.get("data-kind") == "maximal"
+        assert (note.get("data-shown"), note.get("data-total"), note.get("data-more")) == (
+            str(top),
+            str(n),
+            str(n - top),
+        )
+        assert "".join(note.itertext()) == f"{top:,} strongest shown, {n - top:,} more"
+        legend = {e.get("data-key"): "".join(e.itertext()) for e in _by_class(root, "legend-entry")}
+        assert legend["maximal"].endswith(f": {n:,}")
+
+
+def test_labels_never_overlap_and_stay_in_the_plot(star: solver.Analysis, key: solver.Analysis) -> None:
+    for a, top in ((star, 60), (key, DEFAULT_TOP)):
+        root = _parse(render_svg(a, top=top, width=500))
+        boxes = _label_boxes(root)
+        assert 0 < len(boxes) <= top * 2
+        height = float(root.get("height", "nan"))
+        for i, b in enumerate(boxes):
+            assert b[0] >= 0 and b[2] <= 500 and b[1] >= 0 and b[3] <= height
+            for c in boxes[:i]:
+                assert not (b[0] < c[2] and c[0] < b[2] and b[1] < c[3] and c[1] < b[3]), (b, c)
+        # every label belongs to a drawn cage, one at most per cage
+        ids = [(t.get("class"), t.get("data-cage-id")) for t in _by_class(root, "label")]
+        drawn = {
+            (f"label {k}-label", g.get("data-cage-id"))
+            for k in ("maximal", "minimal")
+            for g in _by_class(root, f"{k}-cage")
+        }
+        assert len(set(ids)) == len(ids) and set(ids) <= drawn
+    # the key's few cages all fit: every one labelled, and no note
+    root = _parse(render_svg(key))
+    assert len(_by_class(root, "label")) == key.counts["maximal_cages"] + key.counts["minimal_cages"]
+    assert _by_class(root, "more-note") == []
+
+
+def test_top_zero_and_switched_off_kinds(star: solver.Analysis) -> None:
+    root = _parse(render_svg(star, top=0))
+    assert _by_class(root, "maximal-cage") == [] and _by_class(root, "label") == []
+    (note,) = _by_class(root, "more-note")
+    assert note.get("data-more") == str(len(star.maximal_cages))
+    root = _parse(render_svg(star, maximal=False))
+    assert _by_class(root, "more-note") == [] and root.get("data-maximal-total") is None
+    legend = {e.get("data-key") for e in _by_class(root, "legend-entry")}
+    assert "maximal" not in legend and "minimal" in legend
+
+
+def test_the_frame_does_not_depend_on_top(star: solver.Analysis) -> None:
+    frames = {_parse(render_svg(star, top=k)).find(f"{SVG}g[@class='world']").get("transform") for k in (0, 5, 100)}  # type: ignore[union-attr]
+    assert len(frames) == 1
+
+
+@pytest.mark.parametrize(
+    "params",
+    [
+        {"top": -1},
+        {"top": MAX_TOP + 1},
+        {"top": 2.5},
+        {"top": True},
+        {"width": MIN_WIDTH - 1},
+        {"width": MAX_WIDTH + 1},
+    ],
+)
+def test_render_parameters_are_bounded(key: solver.Analysis, params: dict[str, object]) -> None:
+    (name,) = params
+    with pytest.raises(solver.InvalidConfigurationError, match=name):
+        render_svg(key, **params)  # type: ignore[arg-type]

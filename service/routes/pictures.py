@@ -28,7 +28,7 @@ from service.serialize import dumps
 from solver.region import DEFAULT_RESOLUTION, MAX_RESOLUTION, caging_region
 from solver.render import DEFAULT_TOP, DEFAULT_WIDTH, MAX_TOP, MAX_WIDTH, MIN_WIDTH, render_svg
 
-__all__ = ["router", "STATIC_DIR"]
+__all__ = ["router", "STATIC_DIR", "svg_key"]
 
 STATIC_DIR = Path(__file__).resolve().parent.parent / "static"
 VENDOR_DIR = STATIC_DIR / "vendor"
@@ -143,6 +143,17 @@ def _region(analysis: Any, u: tuple[float, ...], resolution: int, max_points: in
         raise solver_error(exc) from None
 
 
+def svg_key(
+    maximal: bool, minimal: bool, labels: bool, top: int, width: int, u: tuple[float, ...] | None, resolution: int
+) -> str:
+    """The cache key of a ``render.svg``: ``_DEFAULT_SVG`` for the default picture, else one naming every
+    parameter that changes it (``resolution`` only with a region)."""
+    if (maximal, minimal, labels, top, width, u) == (True, True, True, DEFAULT_TOP, DEFAULT_WIDTH, None):
+        return _DEFAULT_SVG
+    region = "" if u is None else f":u={u!r}:resolution={resolution}"
+    return f"{_DEFAULT_SVG}:{int(maximal)}{int(minimal)}{int(labels)}:top={top}:width={width}{region}"
+
+
 @router.get(
     "/v1/objects/{object_id}/render.svg",
     tags=["pictures"],
@@ -178,10 +189,7 @@ async def render_object(
     if loaded.analysis.dim == 3:
         raise _unsupported("render.svg draws planar objects: the picture of a mesh is its scene.glb")
     point = _point(u) if u is not None else None
-    key = _DEFAULT_SVG  # the default picture; any other is cached under all of its parameters
-    if (maximal, minimal, labels, top, width, point) != (True, True, True, DEFAULT_TOP, DEFAULT_WIDTH, None):
-        region_key = "" if point is None else f":u={point!r}:resolution={resolution}"
-        key = f"{_DEFAULT_SVG}:{int(maximal)}{int(minimal)}{int(labels)}:top={top}:width={width}{region_key}"
+    key = svg_key(maximal, minimal, labels, top, width, point, resolution)
 
     def draw() -> bytes:
         region = None
