@@ -127,8 +127,7 @@ def union_of_rects(*rects: tuple[float, float, float, float]) -> Polygon:
     return ccw([ring.round(12).tolist()])[0]
 
 
-def regular_polygon(n: int, r: float = 1.0, center: tuple[float, float] = (0.0, 0.0), phase: float = 0.0
-                    ) -> Polygon:
+def regular_polygon(n: int, r: float = 1.0, center: tuple[float, float] = (0.0, 0.0), phase: float = 0.0) -> Polygon:
     """Regular n-gon of circumradius r."""
     t = phase + 2 * math.pi * np.arange(n) / n
     return np.stack([center[0] + r * np.cos(t), center[1] + r * np.sin(t)], axis=1).tolist()
@@ -216,11 +215,15 @@ def u_shape() -> Object:
 
 def _cup(x0: float, y0: float, width: float, depth: float, wall: float, up: bool) -> Polygon:
     if up:
-        return union_of_rects((x0, y0, x0 + width, y0 + wall), (x0, y0, x0 + wall, y0 + depth),
-                              (x0 + width - wall, y0, x0 + width, y0 + depth))
+        return union_of_rects(
+            (x0, y0, x0 + width, y0 + wall),
+            (x0, y0, x0 + wall, y0 + depth),
+            (x0 + width - wall, y0, x0 + width, y0 + depth),
+        )
     top = y0 + depth
-    return union_of_rects((x0, top - wall, x0 + width, top), (x0, y0, x0 + wall, top),
-                          (x0 + width - wall, y0, x0 + width, top))
+    return union_of_rects(
+        (x0, top - wall, x0 + width, top), (x0, y0, x0 + wall, top), (x0 + width - wall, y0, x0 + width, top)
+    )
 
 
 def facing_cups(width: float = 2.0, depth: float = 1.0, wall: float = 0.3, gap: float = 0.6) -> Object:
@@ -235,8 +238,11 @@ def facing_brackets(height: float = 2.0, arm: float = 0.6, wall: float = 0.2, ga
     """Two brackets "[ ]" facing each other: a chamber open only at the gaps between the arm tips."""
     left = union_of_rects((0, 0, wall, height), (wall, 0, wall + arm, wall), (wall, height - wall, wall + arm, height))
     x1 = 2 * (wall + arm) + gap
-    right = union_of_rects((x1 - wall, 0, x1, height), (x1 - wall - arm, 0, x1 - wall, wall),
-                           (x1 - wall - arm, height - wall, x1 - wall, height))
+    right = union_of_rects(
+        (x1 - wall, 0, x1, height),
+        (x1 - wall - arm, 0, x1 - wall, wall),
+        (x1 - wall - arm, height - wall, x1 - wall, height),
+    )
     return [left, right]
 
 
@@ -246,15 +252,48 @@ def barbed_pocket() -> Object:
     The barb tips are convex vertices both of whose edges recede from a finger deep in the pocket — the
     configuration where escapes around a convex tip matter for d⁻.
     """
-    return [[[0, 0], [2, 0], [2, 1.8], [1.1, 1.8], [1.1, 1.2], [1.35, 1.55], [1.75, 1.55], [1.75, 0.25],
-             [0.25, 0.25], [0.25, 1.55], [0.65, 1.55], [0.9, 1.2], [0.9, 1.8], [0, 1.8]]]
+    return [
+        [
+            [0, 0],
+            [2, 0],
+            [2, 1.8],
+            [1.1, 1.8],
+            [1.1, 1.2],
+            [1.35, 1.55],
+            [1.75, 1.55],
+            [1.75, 0.25],
+            [0.25, 0.25],
+            [0.25, 1.55],
+            [0.65, 1.55],
+            [0.9, 1.2],
+            [0.9, 1.8],
+            [0, 1.8],
+        ]
+    ]
 
 
 def flask() -> Object:
     """The oracle's flask: a chamber with a 0.25 neck off-centre; d⁻ of fingers at both ends = √(1.95² + 0.6²)."""
-    return [[[0, 0], [3.0, 0], [3.0, 1.1], [1.3, 1.1], [1.3, 1.4], [1.05, 1.4], [1.05, 0.85], [2.75, 0.85],
-             [2.75, 0.25], [0.25, 0.25], [0.25, 0.85], [0.8, 0.85], [0.8, 1.4], [0.55, 1.4], [0.55, 1.1],
-             [0, 1.1]]]
+    return [
+        [
+            [0, 0],
+            [3.0, 0],
+            [3.0, 1.1],
+            [1.3, 1.1],
+            [1.3, 1.4],
+            [1.05, 1.4],
+            [1.05, 0.85],
+            [2.75, 0.85],
+            [2.75, 0.25],
+            [0.25, 0.25],
+            [0.25, 0.85],
+            [0.8, 0.85],
+            [0.8, 1.4],
+            [0.55, 1.4],
+            [0.55, 1.1],
+            [0, 1.1],
+        ]
+    ]
 
 
 def two_squares(gap: float = 0.4) -> Object:
@@ -329,6 +368,17 @@ def spiky_star(n: int, valley: float = 0.2) -> Polygon:
         raise ValueError("need an even n >= 6")
     t = 2 * math.pi * np.arange(n) / n
     r = np.where(np.arange(n) % 2 == 0, 1.0, valley)
+    return np.stack([r * np.cos(t), r * np.sin(t)], axis=1).tolist()
+
+
+def spiky_arc(n: int, spiky: int, valley: float = 0.2) -> Polygon:
+    """A star whose first ``spiky`` vertices (even) alternate between radius 1 and ``valley`` over the arc
+    they span at the spacing of an n-gon, the other n − spiky on the unit circle: n vertices with about
+    (spiky/2)²/2 maximal cages (2,000 vertices and 102,376 cages for spiky = 900). Counter-clockwise."""
+    if spiky < 6 or spiky % 2 or n < spiky + 3:
+        raise ValueError("need an even spiky >= 6 and n >= spiky + 3")
+    t = 2 * math.pi * np.arange(n) / n
+    r = np.where((np.arange(n) < spiky) & (np.arange(n) % 2 == 1), valley, 1.0)
     return np.stack([r * np.cos(t), r * np.sin(t)], axis=1).tolist()
 
 
@@ -414,7 +464,7 @@ def reverse_orientation(polygons: Sequence[Sequence[Sequence[float]]]) -> Object
 
 def rotate_start(polygons: Sequence[Sequence[Sequence[float]]], k: int = 1) -> Object:
     """Every polygon's vertex list rolled so that it starts k vertices later (same object)."""
-    return [_as_list(list(p[k % len(p):]) + list(p[: k % len(p)])) for p in polygons]
+    return [_as_list(list(p[k % len(p) :]) + list(p[: k % len(p)])) for p in polygons]
 
 
 def permute_polygons(polygons: Sequence[Sequence[Sequence[float]]], perm: Sequence[int] | int = 0) -> Object:
@@ -472,30 +522,84 @@ class Probe:
 
 
 PROBES: tuple[Probe, ...] = (
-    Probe("facing_cups", (0.35, 0.35), (1.65, 2.25), None, math.hypot(1.4, 1.3),
-          "one finger must cross its cup's mouth at a lip corner while the other is at best in the far "
-          "bottom corner of the other pocket: √(1.4² + (0.6 + 0.7)²)"),
+    Probe(
+        "facing_cups",
+        (0.35, 0.35),
+        (1.65, 2.25),
+        None,
+        math.hypot(1.4, 1.3),
+        "one finger must cross its cup's mouth at a lip corner while the other is at best in the far "
+        "bottom corner of the other pocket: √(1.4² + (0.6 + 0.7)²)",
+    ),
     Probe("facing_cups", (1.6, 0.4), (0.4, 2.2), None, math.hypot(1.4, 1.3), "same cage, other diagonal"),
-    Probe("flask", (0.3, 0.55), (2.7, 0.55), None, math.hypot(1.95, 0.6),
-          "the left finger leaves through the neck entrance (0.8, 0.85) while the right one waits in the "
-          "far corner (2.75, 0.25); escaping by the right finger is worse"),
-    Probe("dumbbell", (1.5, 0.65), (1.5, 0.35), 1.0, None,
-          "the fingers must pass around a unit block; they can do so at separation 1 along its far side"),
-    Probe("u_shape", (0.9, 0.5), (0.9, -0.05), 0.45 * math.sqrt(2), None,
-          "both fingers slide to a bottom corner of the U, where the wall is crossed at the diagonal 0.45√2"),
-    Probe("plus", (0.35, 0.35), (-0.35, -0.35), math.hypot(1.2, 0.4), None,
-          "fingers in opposite corners: one finger rounds an arm's tip (-1, -0.2) while the other waits in the "
-          "inner corner (0.2, 0.2); the oracle's exact value"),
-    Probe("h_shape", (0.8, 1.2), (0.8, 0.4), math.hypot(0.3, 0.95), None,
-          "one finger climbs over a post's top corner (0, 1.6) while the other waits high in the other pocket "
-          "at the crossbar's corner (0.3, 0.65)"),
-    Probe("i_beam", (0.5, 0.8), (1.3, 0.8), math.hypot(1.0, 0.25), None,
-          "one finger rounds a flange's end (0, 1.6) while the other waits under that flange against the web "
-          "at (1.0, 1.35)"),
-    Probe("barbed_pocket", (0.3, 0.3), (1.7, 1.5), None, math.hypot(0.85, 0.95),
-          "a finger leaves past a barb tip (the mouth is the segment between the tips) while the other waits "
-          "in the pocket's far bottom corner"),
-    Probe("facing_brackets", (0.3, 0.3), (2.1, 1.7), None, math.hypot(1.4, 1.6),
-          "a finger leaves through a 0.8 gap between arm tips, at best at the tip's inner corner, while the "
-          "other waits in the chamber's opposite corner"),
+    Probe(
+        "flask",
+        (0.3, 0.55),
+        (2.7, 0.55),
+        None,
+        math.hypot(1.95, 0.6),
+        "the left finger leaves through the neck entrance (0.8, 0.85) while the right one waits in the "
+        "far corner (2.75, 0.25); escaping by the right finger is worse",
+    ),
+    Probe(
+        "dumbbell",
+        (1.5, 0.65),
+        (1.5, 0.35),
+        1.0,
+        None,
+        "the fingers must pass around a unit block; they can do so at separation 1 along its far side",
+    ),
+    Probe(
+        "u_shape",
+        (0.9, 0.5),
+        (0.9, -0.05),
+        0.45 * math.sqrt(2),
+        None,
+        "both fingers slide to a bottom corner of the U, where the wall is crossed at the diagonal 0.45√2",
+    ),
+    Probe(
+        "plus",
+        (0.35, 0.35),
+        (-0.35, -0.35),
+        math.hypot(1.2, 0.4),
+        None,
+        "fingers in opposite corners: one finger rounds an arm's tip (-1, -0.2) while the other waits in the "
+        "inner corner (0.2, 0.2); the oracle's exact value",
+    ),
+    Probe(
+        "h_shape",
+        (0.8, 1.2),
+        (0.8, 0.4),
+        math.hypot(0.3, 0.95),
+        None,
+        "one finger climbs over a post's top corner (0, 1.6) while the other waits high in the other pocket "
+        "at the crossbar's corner (0.3, 0.65)",
+    ),
+    Probe(
+        "i_beam",
+        (0.5, 0.8),
+        (1.3, 0.8),
+        math.hypot(1.0, 0.25),
+        None,
+        "one finger rounds a flange's end (0, 1.6) while the other waits under that flange against the web "
+        "at (1.0, 1.35)",
+    ),
+    Probe(
+        "barbed_pocket",
+        (0.3, 0.3),
+        (1.7, 1.5),
+        None,
+        math.hypot(0.85, 0.95),
+        "a finger leaves past a barb tip (the mouth is the segment between the tips) while the other waits "
+        "in the pocket's far bottom corner",
+    ),
+    Probe(
+        "facing_brackets",
+        (0.3, 0.3),
+        (2.1, 1.7),
+        None,
+        math.hypot(1.4, 1.6),
+        "a finger leaves through a 0.8 gap between arm tips, at best at the tip's inner corner, while the "
+        "other waits in the chamber's opposite corner",
+    ),
 )

@@ -14,13 +14,18 @@ import os
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
+from urllib.parse import parse_qs, urlparse
 
+import httpx
 import pytest
 from _service_server import REPO, Server
 from oracle import load_case
+from shapes import spiky_arc
 
 import solver
+from service.client import CagingClient
 from solver.region import caging_region
+from solver.render import DEFAULT_TOP
 
 pytestmark = pytest.mark.browser
 
@@ -159,6 +164,70 @@ def test_upload_cages_region_and_hover(page: Any) -> None:
     page.wait_for_selector('#region-info[data-state="error"]')
     assert "inside the object" in page.inner_text("#region-info")
     assert page.errors == [] or all("422" in e for e in page.errors), page.errors
+
+
+@pytest.fixture(scope="module")
+def rich(server: Server) -> tuple[list[list[list[float]]], str]:
+    """A 2,000-vertex object with 102,376 maximal cages, analysed once per module (the viewer's upload of the
+    same object then finds it ready: object ids are content hashes)."""
+    polygons = [spiky_arc(2000, 900)]
+    with CagingClient(server.url) as client:
+        oid = client.upload(polygons).object_id
+        client.wait_ready(oid, timeout=120)
+    return polygons, oid
+
+
+def test_a_cage_rich_object_stays_responsive(page: Any, server: Server, rich: tuple[Any, str]) -> None:
+    """10⁵ cages: the picture draws the strongest few and says how many more; the list holds one page per kind
+    (pieces left out) and pages on; hovering a row not drawn shows its grasp; nothing fetches all cages."""
+    polygons, oid = rich
+    first = httpx.get(f"{server.url}/v1/objects/{oid}/maximal-cages", params={"limit": 200, "pieces": "false"}).json()
+    total = first["total"]
+    assert total > 100_000
+    requests: list[str] = []
+    page.on("request", lambda r: requests.append(r.url))
+    page.fill("#object-json", json.dumps(polygons))
+    page.click("#upload")
+    page.wait_for_selector('#job-status[data-status="ready"]', timeout=60_000)
+    assert f"{total} maximal" in page.inner_text("#job-status")
+
+    # the picture: the 20 strongest, and a note of the others
+    drawn = page.eval_on_selector_all(
+        "#picture svg .maximal-cage", "els => els.map(e => [+e.dataset.cageId, +e.dataset.dPlus])"
+    )
+    assert drawn == [[c["cage_id"], c["d_plus"]] for c in first["cages"][:DEFAULT_TOP]]
+    more = page.get_attribute("#picture svg .more-note[data-kind=maximal]", "data-more")
+    assert more == str(total - DEFAULT_TOP)
+    assert page.locator("#picture svg .label").count() <= DEFAULT_TOP
+    assert page.evaluate("document.getElementsByTagName('*').length") < 3_000  # the page stays small
+
+    # the list: one page, strongest first, the drawn ones marked; then the next page
+    rows = "#cage-list .cage-kind[data-kind=maximal] .maximal"
+    assert page.locator(rows).count() == 100
+    assert page.get_attribute("#cage-list .cage-kind[data-kind=maximal]", "data-total") == str(total)
+    page.click("#cage-list .cage-kind[data-kind=maximal] .cage-more")
+    page.wait_for_selector("#cage-list .cage-kind[data-kind=maximal][data-loaded='200']")
+    ids = page.eval_on_selector_all(rows, "els => els.map(e => +e.dataset.cageId)")
+    assert ids == [c["cage_id"] for c in first["cages"]] == list(range(200))
+    assert page.eval_on_selector_all(f"{rows}.drawn", "els => els.map(e => +e.dataset.cageId)") == list(
+        range(DEFAULT_TOP)
+    )
+
+    # hover a row the picture does not draw: its grasp appears in the overlay
+    c = first["cages"][150]
+    page.locator(rows).nth(150).hover()
+    line = page.locator("#viewer-overlay .cage-hover[data-cage-id='150'] line")
+    ends = [float(line.get_attribute(k) or "nan") for k in ("x1", "y1", "x2", "y2")]
+    assert ends == [*c["grasp"]["u"], *c["grasp"]["v"]]
+
+    # nothing fetched all cages: pages of 100 without pieces, one picture
+    cage_calls = [u for u in requests if "-cages" in u]
+    assert len(cage_calls) == 3  # the first page of each kind, then the next maximal page
+    for u in cage_calls:
+        q = parse_qs(urlparse(u).query)
+        assert q["limit"] == ["100"] and q["pieces"] == ["false"], u
+    assert len([u for u in requests if "render.svg" in u]) == 1
+    assert page.errors == [], page.errors
 
 
 def test_draw_a_polygon(page: Any) -> None:

@@ -1,6 +1,8 @@
-// The caging viewer: edit or draw an object, upload it to the API, watch the job, see the cages drawn by
-// GET /v1/objects/{id}/render.svg, click to place finger 1 and see GET /v1/objects/{id}/caging-region,
+// The caging viewer: edit or draw an object, upload it to the API, watch the job, see the strongest cages
+// drawn by GET /v1/objects/{id}/render.svg and every cage listed page by page (GET .../maximal-cages and
+// .../minimal-cages, pieces=false), click to place finger 1 and see GET /v1/objects/{id}/caging-region,
 // hover to read d⁺ / d⁻ from POST /v1/objects/{id}/query. No build step; talks to the real API only.
+// Nothing fetches all cages: the picture holds the strongest few, the list a page at a time.
 "use strict";
 
 (() => {
@@ -8,6 +10,8 @@
   const API_KEY_HEADER = "X-API-Key";
   const POLL_MS = 250;
   const HOVER_MS = 60;
+  const CAGE_PAGE = 100; // cages per page of the list
+  const LEGEND_PX = 270; // room for the picture's legend (render.svg adds 250 px to the plot's width)
   const $ = (id) => document.getElementById(id);
 
   const state = {
@@ -21,6 +25,7 @@
     hoverSeq: 0,
     hoverTimer: null,
     pollSeq: 0,
+    cageSeq: 0, // bumped when the object changes: pages of an older object are dropped
   };
 
   // --- the API ---------------------------------------------------------------------------------------
@@ -87,6 +92,7 @@
     state.objectId = null;
     state.u = null;
     state.pollSeq++;
+    state.cageSeq++;
     $("job").hidden = true;
     $("cage-list").textContent = "";
     $("region-info").textContent = "";
@@ -270,7 +276,7 @@
     try {
       // the width is the longer side of the plot: fit it to the stage both ways (the legend is 230 px)
       const stage = $("stage");
-      const width = Math.round(Math.max(400, Math.min(1600, stage.clientWidth - 250, stage.clientHeight - 24)));
+      const width = Math.round(Math.max(400, Math.min(1600, stage.clientWidth - LEGEND_PX, stage.clientHeight - 24)));
       text = await (await api(`/v1/objects/${id}/render.svg?width=${width}`)).text();
     } catch (e) {
       setJob(1, "failed", `picture failed: ${e.message}`);
@@ -280,27 +286,98 @@
     const svg = document.importNode(doc.documentElement, true);
     state.objectId = id;
     mountPicture(svg);
-    listCages(svg);
-    const nMax = svg.querySelectorAll(".maximal-cage").length;
-    const nMin = svg.querySelectorAll(".minimal-cage").length;
-    setJob(1, "ready", `ready: ${nMax} maximal, ${nMin} minimal cages`);
+    let totals;
+    try {
+      totals = await listCages(id);
+    } catch (e) {
+      setJob(1, "failed", `cage list failed: ${e.message}`);
+      return;
+    }
+    const shown = (kind) => Number(svg.getAttribute(`data-${kind}-shown`) || 0);
+    setJob(1, "ready", `ready: ${totals.maximal} maximal, ${totals.minimal} minimal cages` +
+      (shown("maximal") < totals.maximal || shown("minimal") < totals.minimal
+        ? ` (the ${svg.getAttribute("data-top")} strongest of each drawn)` : ""));
   }
 
-  function listCages(svg) {
+  // --- the cage list: a page at a time from the API ---------------------------------------------------
+
+  const KINDS = [["maximal", "d_plus", "d⁺"], ["minimal", "d_minus", "d⁻"]];
+
+  // One block per kind (its total, its rows, a button for the next page); resolves to the totals.
+  async function listCages(id) {
+    const seq = state.cageSeq;
     const list = $("cage-list");
     list.textContent = "";
-    for (const [kind, attr, sym] of [["maximal", "data-d-plus", "d⁺"], ["minimal", "data-d-minus", "d⁻"]]) {
-      for (const g of svg.querySelectorAll(`.${kind}-cage`)) {
-        const row = document.createElement("div");
-        row.className = kind;
-        const d = Number(g.getAttribute(attr));
-        const [u, v] = [g.dataset.u, g.dataset.v].map((p) => p.split(",").map((x) => fmt(Number(x))).join(", "));
-        row.textContent = `${kind} cage ${g.dataset.cageId}: ${sym} = ${fmt(d)}, grasp (${u}) – (${v})`;
-        row.addEventListener("mouseenter", () => g.classList.add("highlight"));
-        row.addEventListener("mouseleave", () => g.classList.remove("highlight"));
-        list.appendChild(row);
-      }
+    const blocks = KINDS.map(([kind, key, sym]) => {
+      const block = document.createElement("div");
+      block.className = "cage-kind";
+      block.dataset.kind = kind;
+      const head = document.createElement("div");
+      head.className = "cage-head";
+      const rows = document.createElement("div");
+      rows.className = "cage-rows";
+      const more = document.createElement("button");
+      more.type = "button";
+      more.className = "cage-more";
+      more.hidden = true;
+      block.append(head, rows, more);
+      list.appendChild(block);
+      return { kind, key, sym, block, head, rows, more, cursor: null, total: 0, loaded: 0 };
+    });
+    for (const b of blocks) {
+      b.more.addEventListener("click", () => cagePage(id, b, seq).catch((e) => {
+        b.head.textContent = `${b.kind} cages: ${e.message}`;
+      }));
     }
+    await Promise.all(blocks.map((b) => cagePage(id, b, seq)));
+    return Object.fromEntries(blocks.map((b) => [b.kind, b.total]));
+  }
+
+  async function cagePage(id, b, seq) {
+    const params = new URLSearchParams({ limit: CAGE_PAGE, pieces: "false" });
+    if (b.cursor) params.set("cursor", b.cursor);
+    b.more.disabled = true;
+    const page = await (await api(`/v1/objects/${id}/${b.kind}-cages?${params}`)).json();
+    if (seq !== state.cageSeq) return; // another object since
+    const frag = document.createDocumentFragment();
+    for (const c of page.cages) frag.appendChild(cageRow(b, c));
+    b.rows.appendChild(frag);
+    b.total = page.total;
+    b.loaded += page.cages.length;
+    b.cursor = page.next_cursor;
+    b.block.dataset.total = page.total;
+    b.block.dataset.loaded = b.loaded;
+    b.head.textContent = `${b.kind} cages: ${page.total}` + (page.total ? ` (${b.loaded} listed, strongest first)` : "");
+    b.more.hidden = !page.has_more;
+    b.more.disabled = false;
+    b.more.textContent = `Show ${Math.min(CAGE_PAGE, page.total - b.loaded)} more ${b.kind} cages`;
+  }
+
+  // A row of the list; hovering it highlights the cage's grasp (drawn by the overlay when the picture does
+  // not show that cage).
+  function cageRow(b, c) {
+    const row = document.createElement("div");
+    row.className = b.kind;
+    row.dataset.cageId = c.cage_id;
+    const drawn = $("picture").querySelector(`#${b.kind}-cage-${c.cage_id}`);
+    if (drawn) row.classList.add("drawn");
+    const [u, v] = [c.grasp.u, c.grasp.v].map((p) => p.map(fmt).join(", "));
+    row.textContent = `${c.cage_id}: ${b.sym} = ${fmt(c[b.key])}, margin ${fmt(c.margin)}, grasp (${u}) – (${v})`;
+    row.addEventListener("mouseenter", () => {
+      if (drawn) return drawn.classList.add("highlight");
+      const overlay = $("viewer-overlay");
+      if (!overlay) return;
+      const g = svgEl("g", { class: `cage-hover ${b.kind}-hover`, "data-cage-id": c.cage_id }, overlay);
+      const [p, q] = [c.grasp.u, c.grasp.v];
+      svgEl("line", { x1: p[0], y1: p[1], x2: q[0], y2: q[1], "vector-effect": "non-scaling-stroke" }, g);
+      for (const [x, y] of [p, q]) svgEl("circle", { cx: x, cy: y, r: 4 / pxPerUnit() }, g);
+    });
+    row.addEventListener("mouseleave", () => {
+      if (drawn) drawn.classList.remove("highlight");
+      const overlay = $("viewer-overlay");
+      if (overlay) overlay.querySelectorAll(".cage-hover").forEach((el) => el.remove());
+    });
+    return row;
   }
 
   // --- the caging region of finger 2 ----------------------------------------------------------------
