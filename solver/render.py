@@ -132,9 +132,11 @@ def render_svg(
     x0, y0, x1, y1 = default_bounds(analysis)  # room for the default caging regions
     pts = [obj.vertices, np.array([[x0, y0], [x1, y1]])]
     for k, t in tables.items():
-        if drawn[k] and len(t):
-            g = np.concatenate([t.grasp_u, t.grasp_v])
-            pts.append(np.array([g.min(axis=0), g.max(axis=0)]))
+        if drawn[k] and len(t):  # column by column: a reduction along axis 0 of an (m, 2) array is far slower
+            cols = [g[:, j] for g in (t.grasp_u, t.grasp_v) for j in range(2)]
+            lo = [min(float(cols[j].min()), float(cols[j + 2].min())) for j in range(2)]
+            hi = [max(float(cols[j].max()), float(cols[j + 2].max())) for j in range(2)]
+            pts.append(np.array([lo, hi]))
     pts.append(configs.reshape(-1, 2))
     if region is not None:
         x0, y0, x1, y1 = region.bounds
