@@ -6,7 +6,8 @@ grow with the number of cages (target: ≤ 1 MB and ≤ 1 s for the 124k-cage st
 
 * library, in a fresh process after a warm-up: ``solver.analyze`` (for scale), then ``render_svg`` with the
   defaults (top 20, width 720) and at the bounds (top 500, width 4000): best of 3, bytes;
-* ``caging render OBJECT.json -o OUT.svg`` as a whole process (it analyses the object first);
+* ``caging render OBJECT.json -o OUT.svg`` as a whole process (it analyses the object first), beside
+  ``caging solve OBJECT.json --top 1`` (the same analysis without a picture);
 * over HTTP (an embedded ``caging serve`` on loopback started by the script): ``render.svg`` first request
   (artifact loaded, picture drawn), the cached default, a non-default width (drawn, then cached), the bounds.
 
@@ -63,15 +64,18 @@ def library(n: int) -> dict:
     return r
 
 
-def cli(n: int) -> tuple[float, float]:
-    """``caging render`` whole-process seconds and output kB."""
+def cli(n: int) -> tuple[float, float, float]:
+    """Whole-process seconds of ``caging render`` and of ``caging solve --top 1`` (the same analysis without
+    the picture), and the SVG's kB."""
     with tempfile.TemporaryDirectory() as tmp:
-        obj, out = Path(tmp) / "star.json", Path(tmp) / "star.svg"
+        obj, svg, doc = Path(tmp) / "star.json", Path(tmp) / "star.svg", Path(tmp) / "star.out.json"
         obj.write_text(json.dumps({"polygons": polygons(n)}))
-        t = time.perf_counter()
-        cmd = [sys.executable, "-m", "service.cli", "render", str(obj), "-o", str(out)]
-        subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True, timeout=1800)
-        return time.perf_counter() - t, out.stat().st_size / 1e3
+        seconds = []
+        for cmd in (["render", str(obj), "-o", str(svg)], ["solve", str(obj), "--top", "1", "-o", str(doc)]):
+            t = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "service.cli", *cmd], cwd=ROOT, check=True, capture_output=True)
+            seconds.append(time.perf_counter() - t)
+        return seconds[0], seconds[1], svg.stat().st_size / 1e3
 
 
 def http(base: str, n: int) -> list[tuple[str, float, float]]:
@@ -122,11 +126,11 @@ def main() -> None:
         )
     print()
     if not args.skip_cli:
-        print("| n | `caging render OBJECT.json -o OUT.svg` (whole process, s) | of which analyze (s, library) | kB |")
+        print("| n | `caging render OBJECT.json -o OUT.svg` (s) | `caging solve OBJECT.json --top 1` (s) | kB |")
         print("|---:|---:|---:|---:|")
         for n in args.n:
-            seconds, kb = cli(n)
-            print(f"| {n} | {seconds:.2f} | {lib[n]['analyze_s']:.2f} | {kb:.0f} |", flush=True)
+            render, solve, kb = cli(n)
+            print(f"| {n} | {render:.2f} | {solve:.2f} | {kb:.0f} |", flush=True)
         print()
     if not args.skip_http:
         from bench_service import _service
