@@ -179,7 +179,8 @@ def rich(server: Server) -> tuple[list[list[list[float]]], str]:
 
 def test_a_cage_rich_object_stays_responsive(page: Any, server: Server, rich: tuple[Any, str]) -> None:
     """10⁵ cages: the picture draws the strongest few and says how many more; the list holds one page per kind
-    (pieces left out) and pages on; hovering a row not drawn shows its grasp; nothing fetches all cages."""
+    (pieces left out) and pages on; hovering a row not drawn shows its grasp; the number drawn can change;
+    nothing fetches all cages."""
     polygons, oid = rich
     first = httpx.get(f"{server.url}/v1/objects/{oid}/maximal-cages", params={"limit": 200, "pieces": "false"}).json()
     total = first["total"]
@@ -220,13 +221,21 @@ def test_a_cage_rich_object_stays_responsive(page: Any, server: Server, rich: tu
     ends = [float(line.get_attribute(k) or "nan") for k in ("x1", "y1", "x2", "y2")]
     assert ends == [*c["grasp"]["u"], *c["grasp"]["v"]]
 
-    # nothing fetched all cages: pages of 100 without pieces, one picture
+    # draw 50: the picture again, the list kept and its drawn rows updated
+    page.select_option("#top", "50")
+    page.wait_for_function("document.querySelectorAll('#picture svg .maximal-cage').length === 50")
+    assert page.get_attribute("#picture svg .more-note[data-kind=maximal]", "data-more") == str(total - 50)
+    assert page.locator(rows).count() == 200
+    assert page.eval_on_selector_all(f"{rows}.drawn", "els => els.map(e => +e.dataset.cageId)") == list(range(50))
+
+    # nothing fetched all cages: pages of 100 without pieces, one picture per number drawn
     cage_calls = [u for u in requests if "-cages" in u]
     assert len(cage_calls) == 3  # the first page of each kind, then the next maximal page
     for u in cage_calls:
         q = parse_qs(urlparse(u).query)
         assert q["limit"] == ["100"] and q["pieces"] == ["false"], u
-    assert len([u for u in requests if "render.svg" in u]) == 1
+    pictures = [parse_qs(urlparse(u).query)["top"] for u in requests if "render.svg" in u]
+    assert pictures == [[str(DEFAULT_TOP)], ["50"]]
     assert page.errors == [], page.errors
 
 

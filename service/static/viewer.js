@@ -270,22 +270,29 @@
     el.dataset.status = status;
   }
 
+  // The server's picture of object ``id`` with the strongest ``#top`` cages of each kind, mounted.
+  async function drawPicture(id) {
+    // the width is the longer side of the plot: fit it to the stage both ways (plus the legend)
+    const stage = $("stage");
+    const width = Math.round(Math.max(400, Math.min(1600, stage.clientWidth - LEGEND_PX, stage.clientHeight - 24)));
+    const top = $("top").value;
+    const text = await (await api(`/v1/objects/${id}/render.svg?width=${width}&top=${top}`)).text();
+    const doc = new DOMParser().parseFromString(text, "image/svg+xml");
+    const svg = document.importNode(doc.documentElement, true);
+    mountPicture(svg);
+    return svg;
+  }
+
   async function showAnalysis(id) {
     setJob(1, "drawing", "analysed: drawing the cages…");
-    let text;
+    let svg;
     try {
-      // the width is the longer side of the plot: fit it to the stage both ways (the legend is 230 px)
-      const stage = $("stage");
-      const width = Math.round(Math.max(400, Math.min(1600, stage.clientWidth - LEGEND_PX, stage.clientHeight - 24)));
-      text = await (await api(`/v1/objects/${id}/render.svg?width=${width}`)).text();
+      svg = await drawPicture(id);
     } catch (e) {
       setJob(1, "failed", `picture failed: ${e.message}`);
       return;
     }
-    const doc = new DOMParser().parseFromString(text, "image/svg+xml");
-    const svg = document.importNode(doc.documentElement, true);
     state.objectId = id;
-    mountPicture(svg);
     let totals;
     try {
       totals = await listCages(id);
@@ -298,6 +305,25 @@
       (shown("maximal") < totals.maximal || shown("minimal") < totals.minimal
         ? ` (the ${svg.getAttribute("data-top")} strongest of each drawn)` : ""));
   }
+
+  // Another number of cages drawn: the picture again (and the region of finger 1, if placed), the list kept.
+  async function changeTop() {
+    const id = state.objectId;
+    if (!id) return;
+    try {
+      await drawPicture(id);
+    } catch (e) {
+      setJob(1, "failed", `picture failed: ${e.message}`);
+      return;
+    }
+    if (id !== state.objectId) return;
+    for (const row of $("cage-list").querySelectorAll(".cage-rows div")) {
+      row.classList.toggle("drawn", !!drawnCage(row.className.split(" ")[0], row.dataset.cageId));
+    }
+    if (state.u) placeU(state.u);
+  }
+
+  const drawnCage = (kind, id) => $("picture").querySelector(`#${kind}-cage-${id}`);
 
   // --- the cage list: a page at a time from the API ---------------------------------------------------
 
@@ -359,11 +385,11 @@
     const row = document.createElement("div");
     row.className = b.kind;
     row.dataset.cageId = c.cage_id;
-    const drawn = $("picture").querySelector(`#${b.kind}-cage-${c.cage_id}`);
-    if (drawn) row.classList.add("drawn");
+    if (drawnCage(b.kind, c.cage_id)) row.classList.add("drawn");
     const [u, v] = [c.grasp.u, c.grasp.v].map((p) => p.map(fmt).join(", "));
     row.textContent = `${c.cage_id}: ${b.sym} = ${fmt(c[b.key])}, margin ${fmt(c.margin)}, grasp (${u}) – (${v})`;
     row.addEventListener("mouseenter", () => {
+      const drawn = drawnCage(b.kind, c.cage_id);
       if (drawn) return drawn.classList.add("highlight");
       const overlay = $("viewer-overlay");
       if (!overlay) return;
@@ -373,6 +399,7 @@
       for (const [x, y] of [p, q]) svgEl("circle", { cx: x, cy: y, r: 4 / pxPerUnit() }, g);
     });
     row.addEventListener("mouseleave", () => {
+      const drawn = drawnCage(b.kind, c.cage_id);
       if (drawn) drawn.classList.remove("highlight");
       const overlay = $("viewer-overlay");
       if (overlay) overlay.querySelectorAll(".cage-hover").forEach((el) => el.remove());
@@ -539,6 +566,7 @@
     });
     $("upload").addEventListener("click", upload);
     $("resolution").addEventListener("change", () => state.objectId && state.u && placeU(state.u));
+    $("top").addEventListener("change", changeTop);
     document.addEventListener("keydown", (e) => {
       if (!state.drawing || e.target === $("object-json")) return;
       if (e.key === "Enter") finishPolygon();
