@@ -194,6 +194,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.kernels = "compiling: the solver's kernels"
     app.include_router(objects.hot_router)  # first: the query route is the hot path, matched in order
     app.include_router(objects.router)
+    app.include_router(objects.fleet_router)
     app.include_router(health.router)
     app.include_router(pictures.router)
     app.add_exception_handler(ApiError, _api_error)

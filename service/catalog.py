@@ -26,18 +26,26 @@ from pydantic import ValidationError
 
 import solver
 from service.cache import Loaded
-from service.errors import ApiError, solver_error, validation_error
+from service.columnar import ARROW_STREAM, Ragged, read_stream, to_stream
+from service.errors import ApiError, Unavailable, solver_error, validation_error
 from service.jobs import JobQueue
 from service.records import ObjectRecord
-from service.schemas import MeshIn, ObjectIn
+from service.schemas import MeshIn, ObjectIn, PlanIn
 from service.serialize import (
     NDJSON,
     cage_rows,
     cages_arrow,
     cages_ndjson,
+    check_path_arrays,
     dumps,
     parse_configurations,
-    results_json,
+    parse_object_queries,
+    parse_paths,
+    path_columns,
+    paths_json,
+    query_columns,
+    query_json,
+    query_rows,
 )
 from service.settings import Settings
 from service.store import Store
@@ -53,6 +61,7 @@ __all__ = [
     "MESH_TYPES",
 ]
 
+JSON = "application/json"
 _OBJECT_ID = re.compile(r"[0-9a-f]{64}")
 DEFAULT_PAGE = 100
 _CURSOR = b"after:"
@@ -366,31 +375,199 @@ class Catalog:
             return cages_ndjson(table, pieces=q.pieces)
         return cages_arrow(table, pieces=q.pieces, metadata={"object_id": oid})
 
-    def query(self, oid: str, body: bytes, reject_collisions: bool = False) -> bytes:
+    def query(
+        self, oid: str, body: bytes, reject_collisions: bool = False, media_type: str = JSON, answer: str = JSON
+    ) -> bytes:
         """``{"results": [...]}`` for a ``QueryIn`` body (``MeshQueryIn`` for a mesh: points of three
-        coordinates), in request order.
+        coordinates), in request order; or, with ``media_type`` / ``answer`` the Arrow stream type, the
+        columnar forms of both (docs/service.md).
 
         Configurations in collision get null d values; with ``reject_collisions`` they are a 422 that lists
         their indices instead.
         """
         loaded = self.ready(oid)
-        configs = parse_configurations(body, self.settings.max_batch, loaded.analysis.dim)
+        dim = loaded.analysis.dim
+        if media_type == ARROW_STREAM:
+            configs = _arrow_array(body, "configurations", (2, dim))
+            _batch_size(len(configs), self.settings.max_batch)
+        else:
+            configs = parse_configurations(body, self.settings.max_batch, dim)
+        result = _answer(loaded.analysis, configs, reject_collisions)
+        if answer == ARROW_STREAM:
+            return to_stream(query_columns(result), {"object_id": oid})
+        return query_json(result)
+
+    def query_objects(self, body: bytes) -> bytes:
+        """``{"objects": [{"object_id", "results"} | {"object_id", "error"}, ...]}`` for a ``MultiQueryIn``
+        body, in request order: an object that is unknown, not ready, of the other dimension or with
+        configurations in error has its ``error`` (the body of the error a single query would answer, and its
+        ``http_status``) and does not fail the others; an unavailable store fails the request (503)."""
+        parts = []
+        for oid, configs in parse_object_queries(body, self.settings.max_batch, self.settings.max_objects):
+            try:
+                analysis = self.ready(oid).analysis
+                if configs.shape[2] != analysis.dim:
+                    raise ApiError(
+                        422,
+                        "invalid_request",
+                        f"configurations: the object's points have {analysis.dim} coordinates, these "
+                        f"{configs.shape[2]}",
+                    )
+                rows = query_rows(_answer(analysis, configs, False))
+                parts.append(b'{"object_id":' + dumps(oid) + b',"results":[' + rows + b"]}")
+            except Unavailable:
+                raise
+            except ApiError as exc:
+                error = exc.body()["error"]
+                parts.append(dumps({"object_id": oid, "error": {**error, "http_status": exc.http_status}}))
+        return b'{"objects":[' + b",".join(parts) + b"]}"
+
+    def _planar(self, oid: str, what: str) -> Any:
+        """The analysis of a ready object of polygons; a 422 ``unsupported`` for a mesh."""
+        analysis = self.ready(oid).analysis
+        if analysis.dim != 2:
+            raise ApiError(422, "unsupported", f"{what} are not computed for 3D meshes (polygons only)")
+        return analysis
+
+    def check_paths(self, oid: str, body: bytes, media_type: str = JSON, answer: str = JSON) -> bytes:
+        """The exact verdicts of ``solver.Analysis.check_paths`` for a ``PathsIn`` body (or an Arrow stream
+        with a ``paths`` list column), as ``{"results": [...]}`` or an Arrow stream of the flat columns of
+        ``PathCheckResult.columns()`` (docs/service.md). A 422 names the path and the waypoint of bad input."""
+        analysis = self._planar(oid, "path checks")
+        s = self.settings
+        if media_type == ARROW_STREAM:
+            W, offsets = _arrow_paths(body)
+            check_path_arrays(W, offsets, s.max_paths, s.max_path_waypoints)
+        else:
+            W, offsets = parse_paths(body, s.max_paths, s.max_path_waypoints)
         try:
-            result = loaded.analysis.query(configs)
+            result = analysis.check_paths(W, offsets)
         except solver.InvalidConfigurationError as exc:
-            raise solver_error(exc) from None
-        if reject_collisions:
-            bad = np.flatnonzero(np.asarray(result.in_collision))
-            if bad.size:
-                raise ApiError(
-                    422,
-                    "configuration_in_collision",
-                    f"configuration {int(bad[0])}: a finger is strictly inside the object"
-                    + (f" (and {bad.size - 1} more)" if bad.size > 1 else ""),
-                    indices=bad[:1000].tolist(),
-                )
-        return dumps({"results": results_json(result)})
+            raise _path_error(exc) from None
+        if answer == ARROW_STREAM:
+            columns, meta = path_columns(result)
+            return to_stream(columns, {**meta, "object_id": oid})
+        return paths_json(result)
+
+    def plan(self, oid: str, body: bytes) -> bytes:
+        """``solver.Analysis.plan_path`` for a ``PlanIn`` body, as a ``PlanOut``: a caged path from start to
+        goal, checked exactly, or why there is none."""
+        analysis = self._planar(oid, "plans")
+        try:
+            request = PlanIn.model_validate_json(body)
+        except ValidationError as exc:
+            raise validation_error(exc.errors(include_url=False, include_input=False), strip=None) from None
+        try:
+            plan = analysis.plan_path(request.start, request.goal, request.problem)
+        except solver.InvalidConfigurationError as exc:
+            raise _path_error(exc) from None
+        return dumps(plan.to_dict())
 
     def delete(self, oid: str) -> None:
         if not _OBJECT_ID.fullmatch(oid) or not self.store.delete(oid):
             raise ApiError(404, "not_found", f"no object with id {oid!r}")
+
+
+def _answer(analysis: Any, configs: np.ndarray, reject_collisions: bool) -> Any:
+    """``analysis.query(configs)``; with ``reject_collisions`` a 422 listing the configurations in collision."""
+    try:
+        result = analysis.query(configs)
+    except solver.InvalidConfigurationError as exc:
+        raise solver_error(exc) from None
+    if reject_collisions:
+        bad = np.flatnonzero(np.asarray(result.in_collision))
+        if bad.size:
+            raise ApiError(
+                422,
+                "configuration_in_collision",
+                f"configuration {int(bad[0])}: a finger is strictly inside the object"
+                + (f" (and {bad.size - 1} more)" if bad.size > 1 else ""),
+                indices=bad[:1000].tolist(),
+            )
+    return result
+
+
+def _batch_size(n: int, max_batch: int) -> None:
+    if n > max_batch:
+        raise ApiError(
+            422,
+            "limit_exceeded",
+            f"batch size is {n}, more than the limit of {max_batch}",
+            limit="batch_size",
+            value=n,
+            maximum=max_batch,
+        )
+
+
+def _arrow_columns(body: bytes) -> dict[str, Any]:
+    """The columns of an Arrow IPC stream body; a 422 ``malformed_arrow`` when it is not one."""
+    try:
+        columns, _ = read_stream(body)
+    except Exception as exc:  # noqa: BLE001 - arro3 raises its own exception types for bytes that do not parse
+        raise ApiError(422, "malformed_arrow", f"the body is not an Arrow IPC stream: {exc}") from None
+    return columns
+
+
+def _arrow_array(body: bytes, name: str, shape: tuple[int, ...]) -> np.ndarray:
+    """Column ``name`` of an Arrow body as a finite float64 array (n, *shape), n >= 1; a 422 naming the column,
+    or the row of a non-finite value, otherwise."""
+    col = _arrow_columns(body).get(name)
+    arr = np.asarray(col) if isinstance(col, np.ndarray) else None
+    if arr is None or arr.ndim != 1 + len(shape) or arr.shape[1:] != shape or len(arr) == 0 or arr.dtype.kind != "f":
+        arrow_type = "float64"
+        for size in reversed(shape):
+            arrow_type = f"fixed_size_list<{arrow_type}>[{size}]"
+        raise ApiError(
+            422,
+            "invalid_request",
+            f"{name}: the stream needs a non-empty column {name!r} of {arrow_type} (got "
+            f"{'none' if col is None else _describe(col)})",
+            column=name,
+        )
+    arr = np.ascontiguousarray(arr, dtype=np.float64)
+    bad = np.flatnonzero(~np.isfinite(arr.reshape(len(arr), -1)).all(axis=1))
+    if len(bad):
+        raise ApiError(
+            422, "invalid_configuration", f"{name}[{int(bad[0])}]: coordinates must be finite", index=int(bad[0])
+        )
+    return arr
+
+
+def _describe(col: Any) -> str:
+    if isinstance(col, Ragged):
+        return f"a list column of {col.values.dtype} {col.values.shape[1:]}"
+    return f"{col.dtype} of shape {col.shape[1:]}"
+
+
+def _arrow_paths(body: bytes) -> tuple[np.ndarray, np.ndarray]:
+    """The waypoints (S, 2, 2) and path offsets (P + 1,) of an Arrow body's ``paths`` column
+    (``list<fixed_size_list<fixed_size_list<float64>[2]>[2]>``); a 422 naming the column or the empty path."""
+    col = _arrow_columns(body).get("paths")
+    if (
+        not isinstance(col, Ragged)
+        or col.values.ndim != 3
+        or col.values.shape[1:] != (2, 2)
+        or col.values.dtype.kind != "f"
+        or len(col) == 0
+    ):
+        raise ApiError(
+            422,
+            "invalid_request",
+            "paths: the stream needs a non-empty column 'paths' of "
+            f"list<fixed_size_list<fixed_size_list<float64>[2]>[2]> (got {'none' if col is None else _describe(col)})",
+            column="paths",
+        )
+    offsets = np.asarray(col.offsets, dtype=np.int64)
+    empty = np.flatnonzero(np.diff(offsets) < 1)
+    if len(empty):
+        raise ApiError(
+            422, "invalid_configuration", f"paths[{int(empty[0])}]: a path needs at least one waypoint",
+            path=int(empty[0]),
+        )  # fmt: skip
+    return np.ascontiguousarray(col.values, dtype=np.float64), offsets
+
+
+def _path_error(exc: Any) -> ApiError:
+    """A 422 for the solver's ``InvalidConfigurationError`` about paths or placements (``path``, ``waypoint``)."""
+    fields = {k: getattr(exc, k) for k in ("path", "waypoint") if getattr(exc, k, None) is not None}
+    return ApiError(422, "invalid_configuration", str(exc), **fields)

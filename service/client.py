@@ -49,15 +49,19 @@ from service.schemas import (
     MinimalCages,
     ObjectAccepted,
     ObjectStatus,
+    PlanOut,
     QueryOut,
     Readiness,
 )
 
-__all__ = ["CagingClient", "AsyncCagingClient", "CagingAPIError", "ObjectFailed", "QueryAnswers", "CagePage"]
+__all__ = [
+    "CagingClient", "AsyncCagingClient", "CagingAPIError", "ObjectFailed", "QueryAnswers", "PathPlanAnswer", "CagePage",
+]  # fmt: skip
 
 P = ParamSpec("P")
 T = TypeVar("T")
 Kind = Literal["maximal", "minimal"]
+WireFormat = Literal["arrow", "json"]
 CagePage = MaximalCages | MinimalCages
 _PAGES: dict[str, type[MaximalCages] | type[MinimalCages]] = {"maximal": MaximalCages, "minimal": MinimalCages}
 #: Cages per page when the SDK walks a whole list (lowered to the server's maximum if that is smaller).
@@ -135,6 +139,103 @@ class QueryAnswers:
             stretch_caged=column("stretch_caged", np.bool_),
             minimal_cage_id=column("minimal_cage_id", np.int64, -1),
         )
+
+
+    @classmethod
+    def from_columns(cls, columns: dict[str, Any]) -> QueryAnswers:
+        """From the Arrow answer's columns (the same names; NaN and -1 there already)."""
+        return cls(**{f.name: np.asarray(columns[f.name]) for f in dataclasses.fields(cls)})
+
+    @classmethod
+    def from_json(cls, content: bytes) -> QueryAnswers:
+        return cls.from_rows(orjson.loads(content)["results"])
+
+    @classmethod
+    def from_rows(cls, rows: list[dict[str, Any]]) -> QueryAnswers:
+        """From JSON rows (``QueryResult`` objects as dicts): null becomes NaN or -1."""
+        n = len(rows)
+        out = {}
+        for f in dataclasses.fields(cls):
+            name = f.name
+            if name.endswith("_cage_id"):
+                out[name] = np.fromiter((-1 if r[name] is None else r[name] for r in rows), np.int64, count=n)
+            elif name in ("in_collision", "squeeze_caged", "stretch_caged"):
+                out[name] = np.fromiter((r[name] for r in rows), np.bool_, count=n)
+            else:
+                out[name] = np.fromiter((np.nan if r[name] is None else r[name] for r in rows), np.float64, count=n)
+        return cls(**out)
+
+
+@dataclasses.dataclass(frozen=True)
+class PathPlanAnswer:
+    """A planned caged path (``found``): ``waypoints`` (K, 2, 2) from start to goal and the least ``margin`` it
+    keeps; else ``reason`` says why there is none (empty waypoints, NaN margin). Cage ids -1 where none."""
+
+    found: bool
+    problem: str
+    reason: str | None
+    cage_id: int
+    goal_cage_id: int
+    waypoints: np.ndarray
+    margin: float
+
+
+#: Path check answers as numpy columns: the names of ``solver.PathCheckResult.columns()``.
+_PATH_POINTS = ("first_violation_u", "first_violation_v", "min_margin_u", "min_margin_v")
+_REASON_CODES = {
+    "collision": 0, "separation reached d_plus": 1, "separation reached d_minus": 1, "not caged": 2,
+}  # fmt: skip
+
+
+def _path_columns_from_rows(rows: list[dict[str, Any]]) -> dict[str, np.ndarray]:
+    """The columns of path verdicts given as JSON rows (``PathResult`` objects as dicts)."""
+    n = len(rows)
+    out: dict[str, np.ndarray] = {"collision_free": np.fromiter((r["collision_free"] for r in rows), np.bool_, n)}
+    for name, cage_key in (("squeeze", "maximal_cage_id"), ("stretch", "minimal_cage_id")):
+        parts = [r[name] for r in rows]
+        if any(p is None for p in parts):
+            continue
+        none: dict[str, Any] = {"segment": -1, "t": np.nan, "u": (np.nan, np.nan), "v": (np.nan, np.nan)}
+        viol = [p["first_violation"] or {**none, "reason": None} for p in parts]
+        at = [p["min_margin_at"] or none for p in parts]
+        pre = f"{name}_"
+        out[pre + "caged_throughout"] = np.fromiter((p["caged_throughout"] for p in parts), np.bool_, n)
+        out[pre + cage_key] = np.fromiter((-1 if p[cage_key] is None else p[cage_key] for p in parts), np.int64, n)
+        out[pre + "first_violation_segment"] = np.fromiter((x["segment"] for x in viol), np.int64, n)
+        out[pre + "first_violation_t"] = np.fromiter((x["t"] for x in viol), np.float64, n)
+        out[pre + "first_violation_reason"] = np.fromiter(
+            (-1 if x["reason"] is None else _REASON_CODES[x["reason"]] for x in viol), np.int8, n
+        )
+        out[pre + "min_margin"] = np.fromiter((np.nan if p["min_margin"] is None else p["min_margin"] for p in parts),
+                                              np.float64, n)  # fmt: skip
+        out[pre + "min_margin_segment"] = np.fromiter((x["segment"] for x in at), np.int64, n)
+        out[pre + "min_margin_t"] = np.fromiter((x["t"] for x in at), np.float64, n)
+        for key, items in (("first_violation_u", viol), ("first_violation_v", viol), ("min_margin_u", at),
+                           ("min_margin_v", at)):  # fmt: skip
+            pts = np.array([x[key.rsplit("_", 1)[1]] for x in items], dtype=np.float64).reshape(n, 2)
+            out[f"{pre}{key}_x"], out[f"{pre}{key}_y"] = pts[:, 0], pts[:, 1]
+    return out
+
+
+def _paths(paths: Any, offsets: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Waypoints (S, 2, 2) and offsets (P + 1,) of paths: a list of (K_i, 2, 2) array-likes, a (P, K, 2, 2)
+    array, or flat waypoints with ``offsets``."""
+    if offsets is not None:
+        W = np.asarray(paths, dtype=np.float64).reshape(-1, 2, 2)
+        return W, np.asarray(offsets, dtype=np.int64)
+    if isinstance(paths, np.ndarray) and paths.ndim == 4:
+        P, K = paths.shape[:2]
+        return paths.reshape(-1, 2, 2).astype(np.float64), np.arange(P + 1, dtype=np.int64) * K
+    parts = [np.asarray(p, dtype=np.float64).reshape(-1, 2, 2) for p in paths]
+    off = np.concatenate([[0], np.cumsum([len(p) for p in parts])]).astype(np.int64)
+    return (np.concatenate(parts) if parts else np.zeros((0, 2, 2))), off
+
+
+def _placement(x: Any, name: str) -> list[list[float]]:
+    a = np.asarray(x, dtype=np.float64)
+    if a.shape != (2, 2):
+        raise ValueError(f"{name} must have shape (2, 2) as [[ux, uy], [vx, vy]], got {a.shape}")
+    return a.tolist()  # type: ignore[no-any-return]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -399,12 +500,76 @@ class _Operations:
                 out[name] = col
         return out
 
-    def _op_query(self, object_id: str, configs: Any) -> _Op[QueryAnswers]:
+    def _op_query(self, object_id: str, configs: Any, *, format: WireFormat = "arrow") -> _Op[QueryAnswers]:
         """Answer configurations (array-like of shape (N, 2, 2), or (N, 2, 3) for a mesh); numpy arrays in
-        request order."""
-        body = orjson.dumps({"configurations": _configurations(configs)}, option=orjson.OPT_SERIALIZE_NUMPY)
-        response = yield from self._call("POST", f"/v1/objects/{object_id}/queries", body)
-        return QueryAnswers.from_response(QueryOut.model_validate_json(response.content))
+        request order. ``format``: the wire format both ways, an Arrow IPC stream (the default) or JSON."""
+        from service.columnar import read_stream, to_stream
+
+        arr = _configurations(configs)
+        path = f"/v1/objects/{object_id}/queries"
+        if format == "json":
+            body = orjson.dumps({"configurations": arr}, option=orjson.OPT_SERIALIZE_NUMPY)
+            response = yield from self._call("POST", path, body)
+            return QueryAnswers.from_json(response.content)
+        body = to_stream({"configurations": arr})
+        response = yield from self._call("POST", path, body, accept=_ARROW_STREAM, content_type=_ARROW_STREAM)
+        return QueryAnswers.from_columns(read_stream(response.content)[0])
+
+    def _op_query_objects(self, queries: Any) -> _Op[list[QueryAnswers | CagingAPIError]]:
+        """Configurations of several objects in one request: ``queries`` maps object ids to configurations (or
+        is a sequence of ``(object_id, configurations)``); per object in order, its answers or the
+        ``CagingAPIError`` the service gave it (not found, not ready, invalid), which does not fail the others."""
+        items = list(queries.items()) if hasattr(queries, "items") else list(queries)
+        doc = {"objects": [{"object_id": oid, "configurations": _configurations(c)} for oid, c in items]}
+        response = yield from self._call("POST", "/v1/queries", orjson.dumps(doc, option=orjson.OPT_SERIALIZE_NUMPY))
+        out: list[QueryAnswers | CagingAPIError] = []
+        for item in orjson.loads(response.content)["objects"]:
+            if item.get("error") is not None:
+                e = item["error"]
+                out.append(CagingAPIError(int(e.get("http_status", 422)), e["code"], e["message"], e))
+            else:
+                out.append(QueryAnswers.from_rows(item["results"]))
+        return out
+
+    def _op_check_paths(
+        self, object_id: str, paths: Any, offsets: Any = None, *, format: WireFormat = "arrow"
+    ) -> _Op[dict[str, np.ndarray]]:
+        """Exact verdicts along paths of waypoints (a list of (K_i, 2, 2) arrays, a (P, K, 2, 2) array, or flat
+        (S, 2, 2) waypoints with ``offsets`` (P + 1,)); numpy columns named as ``solver.PathCheckResult.
+        columns()``: ``collision_free`` and, per problem, ``{squeeze,stretch}_caged_throughout``, ``_maximal_cage_id``
+        / ``_minimal_cage_id``, ``_first_violation_{segment,t,reason,u_x,u_y,v_x,v_y}``, ``_min_margin`` and
+        ``_min_margin_{segment,t,u_x,...}`` (reason codes 0 collision, 1 separation reached, 2 not caged; NaN
+        and -1 where they do not apply)."""
+        from service.columnar import Ragged, read_stream, to_stream
+
+        W, off = _paths(paths, offsets)
+        path = f"/v1/objects/{object_id}/paths"
+        if format == "json":
+            doc = {"paths": [W[a:b] for a, b in zip(off[:-1], off[1:], strict=True)]}
+            response = yield from self._call("POST", path, orjson.dumps(doc, option=orjson.OPT_SERIALIZE_NUMPY))
+            return _path_columns_from_rows(orjson.loads(response.content)["results"])
+        body = to_stream({"paths": Ragged(off, W)})
+        response = yield from self._call("POST", path, body, accept=_ARROW_STREAM, content_type=_ARROW_STREAM)
+        columns = read_stream(response.content)[0]
+        return {k: v for k, v in columns.items() if isinstance(v, np.ndarray)}
+
+    def _op_plan_path(
+        self, object_id: str, start: Any, goal: Any, problem: Literal["squeeze", "stretch"] = "squeeze"
+    ) -> _Op[PathPlanAnswer]:
+        """A caged path from ``start`` to ``goal`` (placements (2, 2)) in ``problem``'s cage, checked exactly by
+        the service, or why there is none."""
+        doc = {"start": _placement(start, "start"), "goal": _placement(goal, "goal"), "problem": problem}
+        response = yield from self._call("POST", f"/v1/objects/{object_id}/plans", orjson.dumps(doc))
+        plan = PlanOut.model_validate_json(response.content)
+        return PathPlanAnswer(
+            found=plan.found,
+            problem=plan.problem,
+            reason=plan.reason,
+            cage_id=-1 if plan.cage_id is None else plan.cage_id,
+            goal_cage_id=-1 if plan.goal_cage_id is None else plan.goal_cage_id,
+            waypoints=np.asarray(plan.waypoints, dtype=np.float64).reshape(-1, 2, 2),
+            margin=np.nan if plan.margin is None else plan.margin,
+        )
 
     def _op_caging_region(
         self,
@@ -519,6 +684,9 @@ class CagingClient(_Operations):
     cage_page = _sync(_Operations._op_cage_page)
     cage_arrays = _sync(_Operations._op_cage_arrays)
     query = _sync(_Operations._op_query)
+    query_objects = _sync(_Operations._op_query_objects)
+    check_paths = _sync(_Operations._op_check_paths)
+    plan_path = _sync(_Operations._op_plan_path)
     caging_region = _sync(_Operations._op_caging_region)
     scene = _sync(_Operations._op_scene)
     delete = _sync(_Operations._op_delete)
@@ -577,6 +745,9 @@ class AsyncCagingClient(_Operations):
     cage_page = _async(_Operations._op_cage_page)
     cage_arrays = _async(_Operations._op_cage_arrays)
     query = _async(_Operations._op_query)
+    query_objects = _async(_Operations._op_query_objects)
+    check_paths = _async(_Operations._op_check_paths)
+    plan_path = _async(_Operations._op_plan_path)
     caging_region = _async(_Operations._op_caging_region)
     scene = _async(_Operations._op_scene)
     delete = _async(_Operations._op_delete)

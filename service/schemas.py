@@ -33,6 +33,19 @@ __all__ = [
     "MeshQueryIn",
     "QueryResult",
     "QueryOut",
+    "ObjectQueryIn",
+    "MultiQueryIn",
+    "ObjectQueryOut",
+    "MultiQueryOut",
+    "PathsIn",
+    "PathPoint",
+    "Violation",
+    "SqueezeVerdict",
+    "StretchVerdict",
+    "PathResult",
+    "PathsOut",
+    "PlanIn",
+    "PlanOut",
     "ErrorDetail",
     "ErrorOut",
     "Health",
@@ -182,6 +195,108 @@ class QueryResult(_Model):
 
 class QueryOut(_Model):
     results: list[QueryResult]
+
+
+class ObjectQueryIn(_Model):
+    """One object's configurations in a query of several objects (points of 2 or 3 coordinates)."""
+
+    object_id: str
+    configurations: list[Configuration | Configuration3] = Field(min_length=1)
+
+
+class MultiQueryIn(_Model):
+    """Configurations of several objects at once (``POST /v1/queries``), answered per object in request order."""
+
+    objects: list[ObjectQueryIn] = Field(min_length=1)
+
+
+class ObjectQueryOut(_Model):
+    """One object's answers (``results``), or why it has none (``error``: not found, not ready, invalid)."""
+
+    object_id: str
+    results: list[QueryResult] | None = None
+    error: ErrorDetail | None = None
+
+
+class MultiQueryOut(_Model):
+    objects: list[ObjectQueryOut]
+
+
+class PathsIn(_Model):
+    """Paths of waypoints ``[[ux, uy], [vx, vy]]``: between consecutive waypoints both fingers move linearly
+    with the same parameter t in [0, 1]. A path of one waypoint is a placement."""
+
+    paths: list[Annotated[list[Configuration], Field(min_length=1)]] = Field(min_length=1)
+
+
+class PathPoint(_Model):
+    """Where on a path: segment k (from waypoint k to k + 1), its parameter t, and the fingers there."""
+
+    segment: int
+    t: float
+    u: Point
+    v: Point
+
+
+class Violation(PathPoint):
+    """The first violation: the fingers enter the object (``collision``), the separation reaches the critical
+    value (``separation reached d_plus`` / ``d_minus``), or the configuration leaves the cage (``not caged``)."""
+
+    reason: Literal["collision", "separation reached d_plus", "separation reached d_minus", "not caged"]
+
+
+class SqueezeVerdict(_Model):
+    """A path against the maximal cages: in one cage all the way (w < d+), the cage, the first violation, and
+    the least margin d+ - w up to it (null when the path starts in collision), and where."""
+
+    caged_throughout: bool
+    maximal_cage_id: int | None
+    first_violation: Violation | None
+    min_margin: float | None
+    min_margin_at: PathPoint | None
+
+
+class StretchVerdict(_Model):
+    """A path against the minimal cages (w > d-); as ``SqueezeVerdict`` with the margin w - d-."""
+
+    caged_throughout: bool
+    minimal_cage_id: int | None
+    first_violation: Violation | None
+    min_margin: float | None
+    min_margin_at: PathPoint | None
+
+
+class PathResult(_Model):
+    """One path's verdicts: collision-free (neither finger enters the object's interior), squeeze, stretch."""
+
+    collision_free: bool
+    squeeze: SqueezeVerdict | None
+    stretch: StretchVerdict | None
+
+
+class PathsOut(_Model):
+    results: list[PathResult]
+
+
+class PlanIn(_Model):
+    """Plan a caged motion from ``start`` to ``goal`` (placements ``[[ux, uy], [vx, vy]]``) in ``problem``'s cage."""
+
+    start: Configuration
+    goal: Configuration
+    problem: Literal["squeeze", "stretch"] = "squeeze"
+
+
+class PlanOut(_Model):
+    """A planned path (``found``; ``waypoints`` from start to goal, checked caged throughout, with the least
+    ``margin`` it keeps) or why there is none (``reason``); the cages of the start and of the goal."""
+
+    found: bool
+    problem: Literal["squeeze", "stretch"]
+    reason: str | None
+    cage_id: int | None
+    goal_cage_id: int | None
+    waypoints: list[Configuration]
+    margin: float | None
 
 
 class ErrorDetail(BaseModel):

@@ -10,6 +10,7 @@ of ``CHUNK_ROWS`` cages, so memory stays bounded whatever the number of cages.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Iterator, Sequence
 from typing import Any
 
@@ -18,12 +19,24 @@ import orjson
 from pydantic import ValidationError
 
 from service.errors import ApiError, validation_error
-from service.schemas import MeshQueryIn, QueryIn
+from service.schemas import MeshQueryIn, MultiQueryIn, PathsIn, QueryIn
 
 __all__ = [
     "CHUNK_ROWS",
     "NDJSON",
     "json_rows",
+    "json_row_ranges",
+    "nullable",
+    "column_texts",
+    "query_rows",
+    "query_json",
+    "query_columns",
+    "path_rows",
+    "paths_json",
+    "path_columns",
+    "parse_object_queries",
+    "parse_paths",
+    "check_path_arrays",
     "cage_rows",
     "cages_json_array",
     "cages_ndjson",
@@ -39,6 +52,20 @@ NDJSON = "application/x-ndjson"
 CHUNK_ROWS = 4096
 #: Cages per record batch of an Arrow export.
 ARROW_ROWS = 65536
+#: Answers of at most this many rows are written from records (quicker for a few rows than the columns).
+SMALL_ROWS = 32
+#: The fields of a query answer, in the order of the API.
+QUERY_FIELDS = (
+    "separation", "in_collision", "d_plus", "squeeze_caged", "maximal_cage_id", "d_minus", "stretch_caged",
+    "minimal_cage_id",
+)  # fmt: skip
+#: The violation reasons of a path check by code (``solver.paths.REASONS``: the service need not import it).
+REASON_NAMES = {
+    "squeeze": ("collision", "separation reached d_plus", "not caged"),
+    "stretch": ("collision", "separation reached d_minus", "not caged"),
+}
+#: Below this many bytes of output rows are gathered with numpy, above it with a compiled loop.
+_NUMPY_GATHER_BYTES = 1 << 16
 
 Part = bytes | tuple[bytes, np.ndarray, np.ndarray]
 """A piece of every row: constant text, or a text with each row's ``[start, end)`` in it."""
@@ -79,10 +106,12 @@ def _ragged_texts(offsets: np.ndarray, values: np.ndarray) -> tuple[bytes, np.nd
     return text, starts, ends
 
 
-def json_rows(parts: Sequence[Part], m: int) -> bytes:
-    """``m`` rows of text, row k the concatenation of every part's row-k text, in one vectorized gather."""
+def json_row_ranges(parts: Sequence[Part], m: int) -> tuple[bytes, np.ndarray, np.ndarray]:
+    """``m`` rows of text, row k the concatenation of every part's row-k text, in one gather; and each row's
+    ``[start, end)`` in the text (so that rows can be parts of outer rows)."""
     if m == 0:
-        return b""
+        z = np.zeros(0, dtype=np.int64)
+        return b"", z, z
     starts = np.empty((m, len(parts)), dtype=np.int64)
     lengths = np.empty((m, len(parts)), dtype=np.int64)
     sources = []
@@ -97,10 +126,36 @@ def json_rows(parts: Sequence[Part], m: int) -> bytes:
         sources.append(text)
         base += len(text)
     source = np.frombuffer(b"".join(sources), dtype=np.uint8)
-    flat = lengths.ravel()
-    out_start = np.cumsum(flat) - flat
-    index = np.arange(int(flat.sum()), dtype=np.int64) + np.repeat(starts.ravel() - out_start, flat)
-    return source[index].tobytes()
+    row_len = lengths.sum(axis=1)
+    row_end = np.cumsum(row_len)
+    out = np.empty(int(row_end[-1]), dtype=np.uint8)
+    if len(out) < _NUMPY_GATHER_BYTES:
+        flat = lengths.ravel()
+        out_start = np.cumsum(flat) - flat
+        out[:] = source[np.arange(len(out), dtype=np.int64) + np.repeat(starts.ravel() - out_start, flat)]
+    else:
+        from service._gather import gather
+
+        gather(source, starts.ravel(), lengths.ravel(), out)
+    return out.tobytes(), row_end - row_len, row_end
+
+
+def json_rows(parts: Sequence[Part], m: int) -> bytes:
+    """``m`` rows of text, row k the concatenation of every part's row-k text (see :func:`json_row_ranges`)."""
+    return json_row_ranges(parts, m)[0]
+
+
+def nullable(part: tuple[bytes, np.ndarray, np.ndarray], null: np.ndarray) -> tuple[bytes, np.ndarray, np.ndarray]:
+    """``part`` with the rows where ``null`` is true written as ``null``."""
+    text, s, e = part
+    n = len(text)
+    return text + b"null", np.where(null, n, s), np.where(null, n + 4, e)
+
+
+def column_texts(a: np.ndarray, null: np.ndarray | None = None) -> tuple[bytes, np.ndarray, np.ndarray]:
+    """Each row's JSON text of a column (NaN is null; rows where ``null`` is true are null too)."""
+    part = _row_texts(a)
+    return part if null is None or not null.any() else nullable(part, null)
 
 
 def cage_rows(table: Any, *, pieces: bool = True, end: bytes = b",") -> bytes:
@@ -155,20 +210,122 @@ def results_json(result: Any) -> list[dict[str, Any]]:
     return records
 
 
-def parse_configurations(body: bytes, max_batch: int, dim: int = 2) -> np.ndarray:
-    """Validate a ``QueryIn`` body (``MeshQueryIn`` for ``dim`` 3) and return its configurations as a
-    ``(N, 2, dim)`` float64 array.
+def query_rows(result: Any) -> bytes:
+    """The answers of a ``QueryResult`` as comma-separated JSON objects (``QueryResult`` of the API; NaN and
+    cage id -1 are null), written from its columns (a few rows: from its records, which is quicker)."""
+    m = len(result)
+    if m <= SMALL_ROWS:
+        return dumps(result.to_records())[1:-1]
+    parts: list[Part] = []
+    for k, name in enumerate(QUERY_FIELDS):
+        col = getattr(result, name)
+        parts.append((b'{"' if k == 0 else b',"') + name.encode() + b'":')
+        parts.append(column_texts(col, col < 0 if name.endswith("_cage_id") else None))
+    parts.append(b"},")
+    return json_rows(parts, m)[:-1]
 
-    Raises ``ApiError`` (422) naming the offending position for malformed JSON, wrong types (points of another
-    dimension: ``configurations[i][j]``), non-finite numbers, and a batch larger than ``max_batch`` (the limit
-    is named in the body).
-    """
-    model = MeshQueryIn if dim == 3 else QueryIn
+
+def query_json(result: Any) -> bytes:
+    """``{"results": [...]}`` of a ``QueryResult`` (see :func:`query_rows`)."""
+    return b'{"results":[' + query_rows(result) + b"]}"
+
+
+def query_columns(result: Any) -> dict[str, np.ndarray]:
+    """The Arrow columns of a ``QueryResult`` (docs/service.md): its fields, NaN and -1 where they do not apply."""
+    return {name: np.asarray(getattr(result, name)) for name in QUERY_FIELDS}
+
+
+def _choice(texts: Sequence[bytes], index: np.ndarray) -> tuple[bytes, np.ndarray, np.ndarray]:
+    """A part whose row k is ``texts[index[k]]``."""
+    ends = np.cumsum([len(t) for t in texts])
+    starts = ends - [len(t) for t in texts]
+    i = np.clip(index, 0, len(texts) - 1)
+    return b"".join(texts), starts[i], ends[i]
+
+
+def _verdict_part(v: Any) -> tuple[bytes, np.ndarray, np.ndarray]:
+    """Per path, the JSON object of one problem's verdict (``PathVerdicts.to_records`` rows), as a part."""
+    m = len(v)
+    no_violation = v.violation_segment < 0
+    reasons = _choice([orjson.dumps(r) for r in v.reasons], v.violation_reason.astype(np.int64))
+    violation = json_row_ranges(
+        [b'{"segment":', column_texts(v.violation_segment), b',"t":', column_texts(v.violation_t),
+         b',"u":', column_texts(v.violation_u), b',"v":', column_texts(v.violation_v), b',"reason":', reasons, b"}"],
+        m,
+    )  # fmt: skip
+    where = json_row_ranges(
+        [b'{"segment":', column_texts(v.min_margin_segment), b',"t":', column_texts(v.min_margin_t),
+         b',"u":', column_texts(v.min_margin_u), b',"v":', column_texts(v.min_margin_v), b"}"],
+        m,
+    )  # fmt: skip
+    return json_row_ranges(
+        [b'{"caged_throughout":', column_texts(v.caged_throughout),
+         b',"' + v.cage_key.encode() + b'":', column_texts(v.cage_id, v.cage_id < 0),
+         b',"first_violation":', nullable(violation, no_violation),
+         b',"min_margin":', column_texts(v.min_margin),
+         b',"min_margin_at":', nullable(where, v.min_margin_segment < 0), b"}"],
+        m,
+    )  # fmt: skip
+
+
+def path_rows(result: Any) -> bytes:
+    """The verdicts of a ``PathCheckResult`` as comma-separated JSON objects ``{"collision_free", "squeeze",
+    "stretch"}`` (the rows of ``PathCheckResult.to_records``), written from its columns."""
+    m = len(result)
+    if m <= SMALL_ROWS:
+        return dumps(result.to_records())[1:-1]
+    parts: list[Part] = [b'{"collision_free":', column_texts(result.collision_free)]
+    for name in ("squeeze", "stretch"):
+        v = getattr(result, name)
+        parts += [b',"' + name.encode() + b'":', _verdict_part(v) if v is not None else b"null"]
+    parts.append(b"},")
+    return json_rows(parts, m)[:-1]
+
+
+def paths_json(result: Any) -> bytes:
+    """``{"results": [...]}`` of a ``PathCheckResult`` (see :func:`path_rows`)."""
+    return b'{"results":[' + path_rows(result) + b"]}"
+
+
+def path_columns(result: Any) -> tuple[dict[str, np.ndarray], dict[str, str]]:
+    """The Arrow columns of a ``PathCheckResult`` (``PathCheckResult.columns()``: flat, points as ``_x``/``_y``,
+    NaN and -1 where they do not apply) and the schema metadata naming the reason codes."""
+    meta = {f"{name}_reasons": ",".join(REASON_NAMES[name]) for name in ("squeeze", "stretch")}
+    return dict(result.columns()), meta
+
+
+# ----------------------------------------------------------------------------------------------- parsing
+def _fast_doc(body: bytes, quotes: int | None) -> Any:
+    """The parsed JSON of a body of numbers whose only strings are its ``quotes / 2`` keys and ids, or None
+    (then the body is validated by its model, which names what is wrong)."""
+    if (quotes is not None and body.count(b'"') != quotes) or b"true" in body or b"false" in body or b"null" in body:
+        return None
     try:
-        batch = model.model_validate_json(body)
+        return orjson.loads(body)
+    except orjson.JSONDecodeError:
+        return None
+
+
+def _fast_array(value: Any, shape: tuple[int, ...]) -> np.ndarray | None:
+    """``value`` (nested lists of numbers, checked free of strings, booleans and nulls) as a float64 array of
+    ``(n, *shape)``, n >= 1, finite; None when it is anything else."""
+    try:
+        arr = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        return None
+    if arr.ndim != 1 + len(shape) or arr.shape[1:] != shape or len(arr) == 0 or not np.isfinite(arr).all():
+        return None
+    return arr
+
+
+def _validated(model: Any, body: bytes) -> Any:
+    try:
+        return model.model_validate_json(body)
     except ValidationError as exc:
         raise validation_error(exc.errors(include_url=False, include_input=False), strip=None) from None
-    n = len(batch.configurations)
+
+
+def _batch_limit(n: int, max_batch: int) -> None:
     if n > max_batch:
         raise ApiError(
             422,
@@ -178,7 +335,110 @@ def parse_configurations(body: bytes, max_batch: int, dim: int = 2) -> np.ndarra
             value=n,
             maximum=max_batch,
         )
-    return np.asarray(batch.configurations, dtype=np.float64).reshape(n, 2, dim)
+
+
+def parse_configurations(body: bytes, max_batch: int, dim: int = 2) -> np.ndarray:
+    """Validate a ``QueryIn`` body (``MeshQueryIn`` for ``dim`` 3) and return its configurations as a
+    ``(N, 2, dim)`` float64 array.
+
+    Raises ``ApiError`` (422) naming the offending position for malformed JSON, wrong types (points of another
+    dimension: ``configurations[i][j]``), non-finite numbers, and a batch larger than ``max_batch`` (the limit
+    is named in the body). A body of numbers only is read by orjson and numpy; anything else by its model.
+    """
+    doc = _fast_doc(body, 2)
+    arr = None
+    if isinstance(doc, dict) and list(doc) == ["configurations"]:
+        arr = _fast_array(doc["configurations"], (2, dim))
+    if arr is None:
+        batch = _validated(MeshQueryIn if dim == 3 else QueryIn, body)
+        arr = np.asarray(batch.configurations, dtype=np.float64).reshape(-1, 2, dim)
+    _batch_limit(len(arr), max_batch)
+    return arr
+
+
+def parse_object_queries(body: bytes, max_batch: int, max_objects: int) -> list[tuple[str, Any]]:
+    """The ``(object_id, configurations)`` of a ``MultiQueryIn`` body, in request order: configurations as an
+    (N, 2, D) float64 array, D = 2 or 3 (checked against each object's dimension later). The batch limit is
+    on all the configurations together; ``max_objects`` on the objects."""
+    doc = _fast_doc(body, None)  # the quotes are counted below, when the number of objects is known
+    items = doc.get("objects") if isinstance(doc, dict) and list(doc) == ["objects"] else None
+    out: list[tuple[str, Any]] | None = None
+    if isinstance(items, list) and body.count(b'"') == 2 + 6 * len(items):
+        out = []
+        for item in items:
+            if not (isinstance(item, dict) and set(item) == {"object_id", "configurations"}):
+                out = None
+                break
+            configs = item["configurations"]
+            arr = _fast_array(configs, (2, 2))
+            arr = _fast_array(configs, (2, 3)) if arr is None else arr
+            if arr is None or not isinstance(item["object_id"], str):
+                out = None
+                break
+            out.append((item["object_id"], arr))
+    if out is None:
+        parsed = _validated(MultiQueryIn, body)
+        out = [(o.object_id, np.asarray(o.configurations, dtype=np.float64)) for o in parsed.objects]
+    if len(out) > max_objects:
+        raise ApiError(
+            422,
+            "limit_exceeded",
+            f"objects is {len(out)}, more than the limit of {max_objects}",
+            limit="objects",
+            value=len(out),
+            maximum=max_objects,
+        )
+    _batch_limit(sum(len(a) for _, a in out), max_batch)
+    return out
+
+
+def _paths_limits(n_paths: int, n_waypoints: int, max_paths: int, max_waypoints: int) -> None:
+    for limit, value, maximum in (("paths", n_paths, max_paths), ("path_waypoints", n_waypoints, max_waypoints)):
+        if value > maximum:
+            raise ApiError(
+                422,
+                "limit_exceeded",
+                f"{limit} is {value}, more than the limit of {maximum}",
+                limit=limit,
+                value=value,
+                maximum=maximum,
+            )
+
+
+def parse_paths(body: bytes, max_paths: int, max_waypoints: int) -> tuple[np.ndarray, np.ndarray]:
+    """Validate a ``PathsIn`` body: the waypoints of every path as one (S, 2, 2) float64 array and the path
+    offsets (P + 1,) (path i owns waypoints ``offsets[i]:offsets[i + 1]``). A 422 names the path and the
+    waypoint (``paths[i][k]``) of what is wrong, or the limit (``paths``, ``path_waypoints``) exceeded."""
+    doc = _fast_doc(body, 2)
+    paths = doc.get("paths") if isinstance(doc, dict) and list(doc) == ["paths"] else None
+    W = None
+    if isinstance(paths, list) and paths and all(isinstance(p, list) and p for p in paths):
+        sizes = np.fromiter(map(len, paths), dtype=np.int64, count=len(paths))
+        _paths_limits(len(paths), int(sizes.sum()), max_paths, max_waypoints)
+        W = _fast_array(list(itertools.chain.from_iterable(paths)), (2, 2))
+    if W is None:
+        parsed = _validated(PathsIn, body)
+        sizes = np.array([len(p) for p in parsed.paths], dtype=np.int64)
+        _paths_limits(len(sizes), int(sizes.sum()), max_paths, max_waypoints)
+        W = np.asarray([w for p in parsed.paths for w in p], dtype=np.float64).reshape(-1, 2, 2)
+    return np.ascontiguousarray(W), np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+
+
+def check_path_arrays(W: np.ndarray, offsets: np.ndarray, max_paths: int, max_waypoints: int) -> None:
+    """The limits and the values of paths given as arrays (the Arrow body): a 422 naming the limit, or the
+    path and the waypoint of a non-finite coordinate."""
+    _paths_limits(len(offsets) - 1, len(W), max_paths, max_waypoints)
+    bad = np.flatnonzero(~np.isfinite(W).all(axis=(1, 2)))
+    if len(bad):
+        path = int(np.searchsorted(offsets, bad[0], side="right") - 1)
+        waypoint = int(bad[0] - offsets[path])
+        raise ApiError(
+            422,
+            "invalid_configuration",
+            f"paths[{path}][{waypoint}]: coordinates must be finite (no NaN or inf)",
+            path=path,
+            waypoint=waypoint,
+        )
 
 
 def cage_columns(table: Any, *, pieces: bool = True) -> dict[str, Any]:

@@ -42,6 +42,9 @@ class Settings(BaseSettings):
     max_mesh_vertices: int = Field(default=5_000, ge=4)  # a mesh's distinct vertices
     max_mesh_bytes: int | None = Field(default=None, ge=1024)  # mesh file uploads; default from max_faces
     max_batch: int = Field(default=100_000, ge=1)
+    max_paths: int = Field(default=10_000, ge=1)  # paths per /paths request
+    max_path_waypoints: int = Field(default=200_000, ge=1)  # waypoints of all the paths of one request
+    max_objects: int = Field(default=1_000, ge=1)  # objects per /v1/queries request (max_batch: all together)
     max_page: int = Field(default=1_000, ge=1)  # cages per page of the cage lists (the default page is 100)
     body_timeout: float = Field(default=30.0, gt=0)  # seconds for a whole request body to arrive (408 after)
     max_connections: int = Field(default=1000, ge=1)  # open connections (and requests) before a 503

@@ -12,16 +12,22 @@ from fastapi.responses import StreamingResponse
 from service.catalog import DEFAULT_PAGE, MESH_TYPES, CageQuery, Catalog
 from service.columnar import ARROW_STREAM
 from service.deps import JSON, CatalogDep, SettingsDep, read_body, require_api_key
-from service.errors import validation_error
+from service.errors import ApiError, validation_error
 from service.schemas import (
     ErrorOut,
     MaximalCages,
     MeshIn,
     MeshQueryIn,
     MinimalCages,
+    MultiQueryIn,
+    MultiQueryOut,
     ObjectAccepted,
     ObjectIn,
     ObjectStatus,
+    PathsIn,
+    PathsOut,
+    PlanIn,
+    PlanOut,
     QueryIn,
     QueryOut,
 )
@@ -41,6 +47,11 @@ router = APIRouter(
 )
 # The query route alone, included first (routes are matched in order): it checks the key itself.
 hot_router = APIRouter(prefix="/v1/objects", tags=["objects"])
+# Calls about several objects at once.
+fleet_router = APIRouter(
+    prefix="/v1", tags=["objects"], dependencies=[Depends(require_api_key)], strict_content_type=False,
+    responses=_AUTH,
+)  # fmt: skip
 
 _JSON = JSON
 _Responses = dict[int | str, dict[str, Any]]
@@ -91,26 +102,6 @@ def _body_openapi(*models: type[Any], files: tuple[str, ...] = ()) -> dict[str, 
     return {"required": True, "content": content}
 
 
-def _query_openapi() -> dict[str, Any]:
-    """The query route reads its request itself (the hot path: no dependency or parameter machinery per
-    request), so its parameters, security and body are declared here for the spec."""
-    on_collision = "report: in_collision=true with null d values; reject: 422 listing the indices"
-    return {
-        "parameters": [
-            {"in": "path", "name": "object_id", "required": True, "schema": {"type": "string", "title": "Object Id"}},
-            {
-                "in": "query",
-                "name": "on_collision",
-                "required": False,
-                "description": on_collision,
-                "schema": {"type": "string", "enum": list(_ON_COLLISION), "default": "report"},
-            },
-        ],
-        "security": [{"APIKeyHeader": []}],
-        "requestBody": _body_openapi(QueryIn, MeshQueryIn),
-    }
-
-
 def _location(object_id: str) -> str:
     return f"/v1/objects/{object_id}"
 
@@ -136,16 +127,99 @@ def _status(record: ObjectRecord) -> ObjectStatus:
     )
 
 
+#: The types of the columnar routes' bodies and answers (JSON first: the default).
+_COLUMNAR = (JSON, ARROW_STREAM)
+_NOT_ACCEPTABLE: _Responses = {
+    406: {**_ERR, "description": "The Accept header names no type this route answers (the types are named)"}
+}
+
+
+def _answer_type(accept: str | None, default: str) -> str:
+    """The answer type of a columnar route for an ``Accept`` header: the acceptable type of highest q (JSON or
+    Arrow; ``*/*`` and ``application/*`` are ``default``, the request body's type); a 406 when none is."""
+    if not accept:
+        return default
+    best, best_q = None, 0.0
+    for item in accept.split(","):
+        media_type, *params = (x.strip() for x in item.split(";"))
+        media_type = media_type.lower()
+        q = 1.0
+        for param in params:
+            key, _, value = param.partition("=")
+            if key.strip().lower() == "q":
+                try:
+                    q = float(value)
+                except ValueError:
+                    q = 0.0
+        chosen = default if media_type in ("*/*", "application/*") else media_type
+        if chosen in _COLUMNAR and q > best_q:
+            best, best_q = chosen, q
+    if best is None:
+        raise ApiError(
+            406,
+            "not_acceptable",
+            f"Accept {accept!r}: this route answers {' or '.join(_COLUMNAR)}",
+            accept=accept,
+            available=list(_COLUMNAR),
+        )
+    return best
+
+
+def _columnar_openapi(model: type[Any], answer: type[Any], path_params: bool = True) -> dict[str, Any]:
+    """The spec of a route that takes and answers JSON or an Arrow IPC stream (docs/service.md: the schemas)."""
+    binary = {"schema": {"type": "string", "format": "binary"}}
+    spec: dict[str, Any] = {
+        "requestBody": {
+            "required": True,
+            "content": {_JSON: {"schema": _flat_schema(model)}, ARROW_STREAM: binary},
+        },
+        "responses": {
+            "200": {
+                "description": "The answers: JSON, or an Arrow IPC stream (by Accept; default the body's type)",
+                "content": {_JSON: {"schema": _flat_schema(answer)}, ARROW_STREAM: binary},
+            }
+        },
+    }
+    return spec
+
+
+def _query_openapi() -> dict[str, Any]:
+    """The query route reads its request itself (the hot path: no dependency or parameter machinery per
+    request), so its parameters, security and body are declared here for the spec."""
+    on_collision = "report: in_collision=true with null d values; reject: 422 listing the indices"
+    binary = {"schema": {"type": "string", "format": "binary"}}
+    body = _body_openapi(QueryIn, MeshQueryIn)
+    body["content"][ARROW_STREAM] = binary
+    return {
+        "parameters": [
+            {"in": "path", "name": "object_id", "required": True, "schema": {"type": "string", "title": "Object Id"}},
+            {
+                "in": "query",
+                "name": "on_collision",
+                "required": False,
+                "description": on_collision,
+                "schema": {"type": "string", "enum": list(_ON_COLLISION), "default": "report"},
+            },
+        ],
+        "security": [{"APIKeyHeader": []}],
+        "requestBody": body,
+        "responses": {"200": {"content": {ARROW_STREAM: binary}}},
+    }
+
+
 @hot_router.post(
     "/{object_id}/queries",
     response_model=QueryOut,
-    responses={**_AUTH, **_NOT_FOUND, **_NOT_READY, **_BAD_BODY, **_UNAVAILABLE},
+    responses={**_AUTH, **_NOT_FOUND, **_NOT_READY, **_BAD_BODY, **_NOT_ACCEPTABLE, **_UNAVAILABLE},
     openapi_extra=_query_openapi(),
 )
 async def query_object(request: Request) -> Response:
     """d+ / d- and cage membership for a batch of configurations ``[[ux, uy], [vx, vy]]`` (a mesh:
     ``[[ux, uy, uz], [vx, vy, vz]]``; points of the other dimension are a 422 naming them), in request order.
-    For a mesh, stretch is not computed: ``d_minus`` and ``minimal_cage_id`` are null, ``stretch_caged`` false."""
+    For a mesh, stretch is not computed: ``d_minus`` and ``minimal_cage_id`` are null, ``stretch_caged`` false.
+
+    The body and the answer are JSON or Arrow IPC streams (``Content-Type``, ``Accept``; docs/service.md gives
+    the columns): a column ``configurations`` in, the answer's fields as columns out (NaN and -1 for null)."""
     await require_api_key(request, request.headers.get("x-api-key"))
     on_collision = request.query_params.get("on_collision", "report")
     if on_collision not in _ON_COLLISION:
@@ -154,12 +228,64 @@ async def query_object(request: Request) -> Response:
         )
     catalog: Catalog = request.app.state.catalog
     object_id = request.path_params["object_id"]
-    _, body = await read_body(request)
+    media_type, body = await read_body(request, _COLUMNAR)
+    answer = _answer_type(request.headers.get("accept"), ARROW_STREAM if media_type == ARROW_STREAM else _JSON)
     reject = on_collision == "reject"
     if len(body) <= _INLINE_BODY_BYTES:
-        result = catalog.query(object_id, body, reject)
+        result = catalog.query(object_id, body, reject, media_type, answer)
     else:
-        result = await run_in_threadpool(catalog.query, object_id, body, reject)
+        result = await run_in_threadpool(catalog.query, object_id, body, reject, media_type, answer)
+    return Response(result, media_type=answer)
+
+
+@router.post(
+    "/{object_id}/paths",
+    response_model=PathsOut,
+    responses={**_NOT_FOUND, **_NOT_READY, **_BAD_BODY, **_NOT_ACCEPTABLE, **_UNAVAILABLE},
+    openapi_extra=_columnar_openapi(PathsIn, PathsOut),
+)
+async def check_paths(object_id: str, request: Request, catalog: CatalogDep) -> Response:
+    """Exact caging verdicts along paths of waypoints ``[[ux, uy], [vx, vy]]`` (both fingers move linearly
+    between consecutive waypoints): ``collision_free`` and, per problem, ``caged_throughout`` in the start's
+    cage, the ``first_violation`` (segment, t, u, v, reason) and the least margin (``min_margin``,
+    ``min_margin_at``); not sampled. JSON or Arrow IPC streams (docs/service.md). Polygons only: a mesh is a
+    422 ``unsupported``. Limits: ``CAGING_MAX_PATHS`` paths, ``CAGING_MAX_PATH_WAYPOINTS`` waypoints."""
+    media_type, body = await read_body(request, _COLUMNAR)
+    answer = _answer_type(request.headers.get("accept"), ARROW_STREAM if media_type == ARROW_STREAM else _JSON)
+    result = await run_in_threadpool(catalog.check_paths, object_id, body, media_type, answer)
+    return Response(result, media_type=answer)
+
+
+@router.post(
+    "/{object_id}/plans",
+    response_model=PlanOut,
+    responses={**_NOT_FOUND, **_NOT_READY, **_BAD_BODY, **_UNAVAILABLE},
+    openapi_extra={"requestBody": _body_openapi(PlanIn)},
+)
+async def plan_path(object_id: str, request: Request, catalog: CatalogDep) -> Response:
+    """A caged motion from ``start`` to ``goal`` in ``problem``'s cage (``squeeze``: maximal cages,
+    ``stretch``: minimal), the largest margin first, checked exactly before it is returned; or why there is
+    none (``reason``: start or goal in collision or not caged, different cages, ...). Polygons only."""
+    _, body = await read_body(request)
+    return Response(await run_in_threadpool(catalog.plan, object_id, body), media_type=_JSON)
+
+
+@fleet_router.post(
+    "/queries",
+    response_model=MultiQueryOut,
+    responses={**_BAD_BODY, **_UNAVAILABLE},
+    openapi_extra={"requestBody": _body_openapi(MultiQueryIn)},
+)
+async def query_objects(request: Request, catalog: CatalogDep) -> Response:
+    """Queries of several objects in one request (a coordinator tracking many): ``{"objects": [{"object_id",
+    "configurations"}, ...]}`` answered per object in request order, each with its ``results`` or its
+    ``error`` (not found, not ready, invalid: what a single query would answer), which does not fail the
+    others. ``CAGING_MAX_OBJECTS`` objects, ``CAGING_MAX_BATCH`` configurations in all."""
+    _, body = await read_body(request)
+    if len(body) <= _INLINE_BODY_BYTES:
+        result = catalog.query_objects(body)
+    else:
+        result = await run_in_threadpool(catalog.query_objects, body)
     return Response(result, media_type=_JSON)
 
 
