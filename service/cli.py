@@ -1,4 +1,4 @@
-"""The ``caging`` command: ``solve``, ``query``, ``render``, ``serve`` and ``worker``.
+"""The ``caging`` command: ``solve``, ``query``, ``path``, ``plan``, ``render``, ``serve`` and ``worker``.
 
 ``OBJECT`` is a JSON file of polygons (``{"polygons", "finger_radius"}``) or of a mesh (``{"mesh":
 {"vertices", "faces"}, "finger_radius"}``), or a mesh file (``.stl .obj .ply .glb .gltf``): a mesh is analysed
@@ -302,6 +302,79 @@ def _run_query(args: argparse.Namespace) -> int:
     return 0
 
 
+# -- path / plan ---------------------------------------------------------------------------------------------
+
+
+def _add_path(p: argparse.ArgumentParser) -> None:
+    _add_common(p)
+    p.add_argument(
+        "paths",
+        metavar="PATHS.json",
+        help='{"paths": [[[[ux, uy], [vx, vy]], ...], ...]}: waypoints; both fingers move linearly between them',
+    )
+
+
+def _planar(args: argparse.Namespace, what: str) -> Any:
+    """The loaded object of ``OBJECT``: polygons only (a mesh has no path checks)."""
+    import solver
+
+    obj = _load(args.object)
+    if isinstance(obj, solver.Mesh):
+        raise CommandError(f"{args.object}: {what} are for polygons; a mesh (3D) has none")
+    return obj
+
+
+def _run_path(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    import solver
+    from service.schemas import PathsIn
+    from service.serialize import paths_json
+
+    obj = _planar(args, "path checks")
+    parsed = _validated(PathsIn, _read_json(args.paths), args.paths)  # bad input: before the work
+    W = np.asarray([w for p in parsed.paths for w in p], dtype=np.float64).reshape(-1, 2, 2)
+    offsets = np.concatenate([[0], np.cumsum([len(p) for p in parsed.paths])]).astype(np.int64)
+    analysis = _analyze(args, maximal=True, minimal=True, obj=obj)
+    try:
+        result = analysis.check_paths(W, offsets)
+    except solver.CagingError as exc:
+        raise CommandError(f"{args.paths}: {exc}") from None
+    _write_out(paths_json(result) + b"\n", args.output)
+    return 0
+
+
+def _placement(text: str) -> list[list[float]]:
+    try:
+        p = [float(t) for t in text.split(",")]
+    except ValueError:
+        p = []
+    if len(p) != 4:
+        raise argparse.ArgumentTypeError(f"expected ux,uy,vx,vy (the two fingers), got {text!r}")
+    return [p[:2], p[2:]]
+
+
+def _add_plan(p: argparse.ArgumentParser) -> None:
+    _add_common(p)
+    p.add_argument("--start", type=_placement, required=True, metavar="UX,UY,VX,VY", help="the start placement")
+    p.add_argument("--goal", type=_placement, required=True, metavar="UX,UY,VX,VY", help="the goal placement")
+    p.add_argument("--problem", choices=("squeeze", "stretch"), default="squeeze", help="whose cage to stay in")
+
+
+def _run_plan(args: argparse.Namespace) -> int:
+    import solver
+
+    obj = _planar(args, "plans")
+    squeeze = args.problem == "squeeze"
+    analysis = _analyze(args, maximal=squeeze, minimal=not squeeze, obj=obj)
+    try:
+        plan = analysis.plan_path(args.start, args.goal, args.problem)
+    except solver.CagingError as exc:
+        raise CommandError(str(exc)) from None
+    _write(plan.to_dict(), args.output)
+    return 0
+
+
 # -- render --------------------------------------------------------------------------------------------------
 
 
@@ -523,6 +596,9 @@ def _run_worker(args: argparse.Namespace) -> int:
 COMMANDS: list[Command] = [
     Command("solve", "compute the maximal and minimal cages of an object", _add_solve, _run_solve),
     Command("query", "answer caging queries for finger configurations", _add_query, _run_query),
+    Command("path", "check paths of finger motions exactly: caged throughout, first violation, least margin",
+            _add_path, _run_path),
+    Command("plan", "plan a caged path of finger motions between two placements", _add_plan, _run_plan),
     Command("serve", "run the HTTP API (and, in the embedded mode, a worker)", _add_serve, _run_serve),
     Command("worker", "run job workers (scale-out mode: as many as needed)", _add_worker, _run_worker),
     Command("render", "draw an object's cages (and a caging region): SVG, or a mesh's glTF scene", _add_render,
