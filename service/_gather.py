@@ -1,7 +1,8 @@
-"""The byte gather behind :func:`service.serialize.json_rows`: copy many ``[start, start + length)`` ranges of
-one buffer, in order, into another (a loop of memcpys numpy cannot express without a per-byte index array:
-bench/bench_service.py measured 150 ms for 100,000 query answers that way, 10 ms here). Imported on first use,
-so the CLI's start-up does not pay for numba."""
+"""The byte gather behind :func:`service.serialize.json_row_ranges`: row k of the output is the concatenation
+of the byte ranges ``[starts[j, k], starts[j, k] + lengths[j, k])`` of one buffer over the parts j. A loop of
+small copies numpy cannot express without a per-byte index array: bench/bench_service.py measured 150 ms for
+100,000 query answers (19.5 MB) that way, about 15 ms here. Imported on first use, so the CLI's start-up does
+not pay for numba."""
 
 from __future__ import annotations
 
@@ -10,10 +11,11 @@ import numpy as np
 
 
 @nb.njit(cache=True, nogil=True)
-def gather(source: np.ndarray, starts: np.ndarray, lengths: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover
-    o = 0
-    for k in range(starts.shape[0]):
-        s = starts[k]
-        n = lengths[k]
-        out[o : o + n] = source[s : s + n]
-        o += n
+def gather(source: np.ndarray, starts: np.ndarray, lengths: np.ndarray, out: np.ndarray, at: int) -> None:
+    o = at
+    for k in range(starts.shape[1]):
+        for j in range(starts.shape[0]):
+            s = starts[j, k]
+            for i in range(lengths[j, k]):
+                out[o + i] = source[s + i]
+            o += lengths[j, k]

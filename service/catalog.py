@@ -413,8 +413,8 @@ class Catalog:
                         f"configurations: the object's points have {analysis.dim} coordinates, these "
                         f"{configs.shape[2]}",
                     )
-                rows = query_rows(_answer(analysis, configs, False))
-                parts.append(b'{"object_id":' + dumps(oid) + b',"results":[' + rows + b"]}")
+                head = b'{"object_id":' + dumps(oid) + b',"results":['
+                parts.append(query_rows(_answer(analysis, configs, False), head, b"]}"))
             except Unavailable:
                 raise
             except ApiError as exc:

@@ -53,6 +53,7 @@ from service.schemas import (
     QueryOut,
     Readiness,
 )
+from service.serialize import paused_gc
 
 __all__ = [
     "CagingClient", "AsyncCagingClient", "CagingAPIError", "ObjectFailed", "QueryAnswers", "PathPlanAnswer", "CagePage",
@@ -148,7 +149,8 @@ class QueryAnswers:
 
     @classmethod
     def from_json(cls, content: bytes) -> QueryAnswers:
-        return cls.from_rows(orjson.loads(content)["results"])
+        with paused_gc():
+            return cls.from_rows(orjson.loads(content)["results"])
 
     @classmethod
     def from_rows(cls, rows: list[dict[str, Any]]) -> QueryAnswers:
@@ -280,7 +282,7 @@ def _configurations(configs: Any) -> np.ndarray:
             "configurations must have shape (N, 2, 2) as [[[ux, uy], [vx, vy]], ...] or, for a mesh, (N, 2, 3), "
             f"got {arr.shape}"
         )
-    return arr
+    return np.ascontiguousarray(arr)
 
 
 def _point_text(u: Any) -> str:
@@ -523,7 +525,9 @@ class _Operations:
         doc = {"objects": [{"object_id": oid, "configurations": _configurations(c)} for oid, c in items]}
         response = yield from self._call("POST", "/v1/queries", orjson.dumps(doc, option=orjson.OPT_SERIALIZE_NUMPY))
         out: list[QueryAnswers | CagingAPIError] = []
-        for item in orjson.loads(response.content)["objects"]:
+        with paused_gc():
+            items = orjson.loads(response.content)["objects"]
+        for item in items:
             if item.get("error") is not None:
                 e = item["error"]
                 out.append(CagingAPIError(int(e.get("http_status", 422)), e["code"], e["message"], e))
@@ -547,7 +551,8 @@ class _Operations:
         if format == "json":
             doc = {"paths": [W[a:b] for a, b in zip(off[:-1], off[1:], strict=True)]}
             response = yield from self._call("POST", path, orjson.dumps(doc, option=orjson.OPT_SERIALIZE_NUMPY))
-            return _path_columns_from_rows(orjson.loads(response.content)["results"])
+            with paused_gc():
+                return _path_columns_from_rows(orjson.loads(response.content)["results"])
         body = to_stream({"paths": Ragged(off, W)})
         response = yield from self._call("POST", path, body, accept=_ARROW_STREAM, content_type=_ARROW_STREAM)
         columns = read_stream(response.content)[0]

@@ -10,7 +10,10 @@ of ``CHUNK_ROWS`` cages, so memory stays bounded whatever the number of cages.
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import itertools
+import threading
 from collections.abc import Iterator, Sequence
 from typing import Any
 
@@ -37,6 +40,7 @@ __all__ = [
     "parse_object_queries",
     "parse_paths",
     "check_path_arrays",
+    "paused_gc",
     "cage_rows",
     "cages_json_array",
     "cages_ndjson",
@@ -106,37 +110,45 @@ def _ragged_texts(offsets: np.ndarray, values: np.ndarray) -> tuple[bytes, np.nd
     return text, starts, ends
 
 
-def json_row_ranges(parts: Sequence[Part], m: int) -> tuple[bytes, np.ndarray, np.ndarray]:
+def json_row_ranges(
+    parts: Sequence[Part], m: int, *, head: bytes = b"", tail: bytes = b"", trim: int = 0
+) -> tuple[bytes, np.ndarray, np.ndarray]:
     """``m`` rows of text, row k the concatenation of every part's row-k text, in one gather; and each row's
-    ``[start, end)`` in the text (so that rows can be parts of outer rows)."""
+    ``[start, end)`` in the text (so that rows can be parts of outer rows). ``head`` and ``tail`` enclose the
+    rows, after the last ``trim`` bytes of the last row are dropped (a trailing comma)."""
     if m == 0:
         z = np.zeros(0, dtype=np.int64)
-        return b"", z, z
-    starts = np.empty((m, len(parts)), dtype=np.int64)
-    lengths = np.empty((m, len(parts)), dtype=np.int64)
+        return head + tail, z, z
+    starts = np.empty((len(parts), m), dtype=np.int64)
+    lengths = np.empty((len(parts), m), dtype=np.int64)
     sources = []
     base = 0
     for j, part in enumerate(parts):
         if isinstance(part, bytes):
-            starts[:, j], lengths[:, j] = base, len(part)
+            starts[j], lengths[j] = base, len(part)
             text = part
         else:
             text, s, e = part
-            starts[:, j], lengths[:, j] = base + s, e - s
+            starts[j], lengths[j] = base + s, e - s
         sources.append(text)
         base += len(text)
     source = np.frombuffer(b"".join(sources), dtype=np.uint8)
-    row_len = lengths.sum(axis=1)
-    row_end = np.cumsum(row_len)
-    out = np.empty(int(row_end[-1]), dtype=np.uint8)
-    if len(out) < _NUMPY_GATHER_BYTES:
-        flat = lengths.ravel()
+    row_len = lengths.sum(axis=0)
+    row_end = np.cumsum(row_len) + len(head)
+    size = int(row_end[-1])
+    out = np.empty(size + len(tail), dtype=np.uint8)
+    out[: len(head)] = np.frombuffer(head, dtype=np.uint8)
+    if size - len(head) < _NUMPY_GATHER_BYTES:
+        flat = lengths.T.ravel()
         out_start = np.cumsum(flat) - flat
-        out[:] = source[np.arange(len(out), dtype=np.int64) + np.repeat(starts.ravel() - out_start, flat)]
+        index = np.arange(size - len(head), dtype=np.int64) + np.repeat(starts.T.ravel() - out_start, flat)
+        out[len(head) : size] = source[index]
     else:
         from service._gather import gather
 
-        gather(source, starts.ravel(), lengths.ravel(), out)
+        gather(source, starts, lengths, out, len(head))
+    out[size - trim : size - trim + len(tail)] = np.frombuffer(tail, dtype=np.uint8)
+    out = out[: size - trim + len(tail)]
     return out.tobytes(), row_end - row_len, row_end
 
 
@@ -210,24 +222,25 @@ def results_json(result: Any) -> list[dict[str, Any]]:
     return records
 
 
-def query_rows(result: Any) -> bytes:
-    """The answers of a ``QueryResult`` as comma-separated JSON objects (``QueryResult`` of the API; NaN and
-    cage id -1 are null), written from its columns (a few rows: from its records, which is quicker)."""
+def query_rows(result: Any, head: bytes = b"[", tail: bytes = b"]") -> bytes:
+    """The answers of a ``QueryResult`` as a JSON array (between ``head`` and ``tail``) of ``QueryResult``
+    objects of the API (NaN and cage id -1 are null), written from its columns (a few rows: from its records,
+    which is quicker)."""
     m = len(result)
     if m <= SMALL_ROWS:
-        return dumps(result.to_records())[1:-1]
+        return head + dumps(result.to_records())[1:-1] + tail
     parts: list[Part] = []
     for k, name in enumerate(QUERY_FIELDS):
         col = getattr(result, name)
         parts.append((b'{"' if k == 0 else b',"') + name.encode() + b'":')
         parts.append(column_texts(col, col < 0 if name.endswith("_cage_id") else None))
     parts.append(b"},")
-    return json_rows(parts, m)[:-1]
+    return json_row_ranges(parts, m, head=head, tail=tail, trim=1)[0]
 
 
 def query_json(result: Any) -> bytes:
     """``{"results": [...]}`` of a ``QueryResult`` (see :func:`query_rows`)."""
-    return b'{"results":[' + query_rows(result) + b"]}"
+    return query_rows(result, b'{"results":[', b"]}")
 
 
 def query_columns(result: Any) -> dict[str, np.ndarray]:
@@ -268,23 +281,24 @@ def _verdict_part(v: Any) -> tuple[bytes, np.ndarray, np.ndarray]:
     )  # fmt: skip
 
 
-def path_rows(result: Any) -> bytes:
-    """The verdicts of a ``PathCheckResult`` as comma-separated JSON objects ``{"collision_free", "squeeze",
-    "stretch"}`` (the rows of ``PathCheckResult.to_records``), written from its columns."""
+def path_rows(result: Any, head: bytes = b"[", tail: bytes = b"]") -> bytes:
+    """The verdicts of a ``PathCheckResult`` as a JSON array (between ``head`` and ``tail``) of objects
+    ``{"collision_free", "squeeze", "stretch"}`` (the rows of ``PathCheckResult.to_records``), written from its
+    columns."""
     m = len(result)
     if m <= SMALL_ROWS:
-        return dumps(result.to_records())[1:-1]
+        return head + dumps(result.to_records())[1:-1] + tail
     parts: list[Part] = [b'{"collision_free":', column_texts(result.collision_free)]
     for name in ("squeeze", "stretch"):
         v = getattr(result, name)
         parts += [b',"' + name.encode() + b'":', _verdict_part(v) if v is not None else b"null"]
     parts.append(b"},")
-    return json_rows(parts, m)[:-1]
+    return json_row_ranges(parts, m, head=head, tail=tail, trim=1)[0]
 
 
 def paths_json(result: Any) -> bytes:
     """``{"results": [...]}`` of a ``PathCheckResult`` (see :func:`path_rows`)."""
-    return b'{"results":[' + path_rows(result) + b"]}"
+    return path_rows(result, b'{"results":[', b"]}")
 
 
 def path_columns(result: Any) -> tuple[dict[str, np.ndarray], dict[str, str]]:
@@ -295,6 +309,32 @@ def path_columns(result: Any) -> tuple[dict[str, np.ndarray], dict[str, str]]:
 
 
 # ----------------------------------------------------------------------------------------------- parsing
+_gc_lock = threading.Lock()
+_gc_pauses = 0
+_gc_was_enabled = True
+
+
+@contextlib.contextmanager
+def paused_gc() -> Iterator[None]:
+    """Python's cyclic garbage collector off while a large JSON document becomes Python objects (and back
+    on after, unless it was off before): parsing 100,000 configurations makes 300,000 lists, whose
+    allocations start collections that walk the whole heap again and again (bench/bench_service.py: 70 ms for
+    ``orjson.loads`` with it paused, 130-380 ms without). Nested and concurrent pauses are counted."""
+    global _gc_pauses, _gc_was_enabled
+    with _gc_lock:
+        if _gc_pauses == 0:
+            _gc_was_enabled = gc.isenabled()
+            gc.disable()
+        _gc_pauses += 1
+    try:
+        yield
+    finally:
+        with _gc_lock:
+            _gc_pauses -= 1
+            if _gc_pauses == 0 and _gc_was_enabled:
+                gc.enable()
+
+
 def _fast_doc(body: bytes, quotes: int | None) -> Any:
     """The parsed JSON of a body of numbers whose only strings are its ``quotes / 2`` keys and ids, or None
     (then the body is validated by its model, which names what is wrong)."""
@@ -304,6 +344,11 @@ def _fast_doc(body: bytes, quotes: int | None) -> Any:
         return orjson.loads(body)
     except orjson.JSONDecodeError:
         return None
+
+
+def _large(body: bytes) -> contextlib.AbstractContextManager[None]:
+    """``paused_gc()`` for a large body (parsing a small one makes too few objects to matter)."""
+    return paused_gc() if len(body) > 1 << 16 else contextlib.nullcontext()
 
 
 def _fast_array(value: Any, shape: tuple[int, ...]) -> np.ndarray | None:
@@ -345,10 +390,12 @@ def parse_configurations(body: bytes, max_batch: int, dim: int = 2) -> np.ndarra
     dimension: ``configurations[i][j]``), non-finite numbers, and a batch larger than ``max_batch`` (the limit
     is named in the body). A body of numbers only is read by orjson and numpy; anything else by its model.
     """
-    doc = _fast_doc(body, 2)
-    arr = None
-    if isinstance(doc, dict) and list(doc) == ["configurations"]:
-        arr = _fast_array(doc["configurations"], (2, dim))
+    with _large(body):
+        doc = _fast_doc(body, 2)
+        arr = None
+        if isinstance(doc, dict) and list(doc) == ["configurations"]:
+            arr = _fast_array(doc["configurations"], (2, dim))
+        del doc
     if arr is None:
         batch = _validated(MeshQueryIn if dim == 3 else QueryIn, body)
         arr = np.asarray(batch.configurations, dtype=np.float64).reshape(-1, 2, dim)
@@ -357,6 +404,12 @@ def parse_configurations(body: bytes, max_batch: int, dim: int = 2) -> np.ndarra
 
 
 def parse_object_queries(body: bytes, max_batch: int, max_objects: int) -> list[tuple[str, Any]]:
+    """See :func:`_parse_object_queries` (with the garbage collector paused for a large body)."""
+    with _large(body):
+        return _parse_object_queries(body, max_batch, max_objects)
+
+
+def _parse_object_queries(body: bytes, max_batch: int, max_objects: int) -> list[tuple[str, Any]]:
     """The ``(object_id, configurations)`` of a ``MultiQueryIn`` body, in request order: configurations as an
     (N, 2, D) float64 array, D = 2 or 3 (checked against each object's dimension later). The batch limit is
     on all the configurations together; ``max_objects`` on the objects."""
@@ -406,6 +459,12 @@ def _paths_limits(n_paths: int, n_waypoints: int, max_paths: int, max_waypoints:
 
 
 def parse_paths(body: bytes, max_paths: int, max_waypoints: int) -> tuple[np.ndarray, np.ndarray]:
+    """See :func:`_parse_paths` (with the garbage collector paused for a large body)."""
+    with _large(body):
+        return _parse_paths(body, max_paths, max_waypoints)
+
+
+def _parse_paths(body: bytes, max_paths: int, max_waypoints: int) -> tuple[np.ndarray, np.ndarray]:
     """Validate a ``PathsIn`` body: the waypoints of every path as one (S, 2, 2) float64 array and the path
     offsets (P + 1,) (path i owns waypoints ``offsets[i]:offsets[i + 1]``). A 422 names the path and the
     waypoint (``paths[i][k]``) of what is wrong, or the limit (``paths``, ``path_waypoints``) exceeded."""
