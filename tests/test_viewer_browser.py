@@ -15,6 +15,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 from _service_server import REPO, Server
 from oracle import load_case
@@ -247,3 +248,53 @@ def test_mesh_viewer_shows_grasps_and_the_caging_region(browser: Any, server: Se
         raise
     finally:
         context.close()
+
+
+def test_draw_a_path_and_see_where_it_breaks(page: Any) -> None:
+    """paths.js: click waypoints (finger 1, then finger 2, each); the path is checked by POST /paths and drawn
+    caged up to its first violation and broken after it, as the solver says for the points clicked."""
+    case = load_case("key")
+    reference = solver.analyze(case.polygons)
+    pts = np.concatenate([np.asarray(p, dtype=float) for p in case.polygons])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    grid = np.random.default_rng(0).uniform(lo, hi, size=(20_000, 2, 2))
+    q = reference.query(grid)
+    margin = np.where(q.squeeze_caged, q.d_plus - q.separation, -np.inf)
+    start = grid[int(np.argmax(margin))]  # the most robustly caged of the samples: a pixel does not matter
+    assert margin.max() > 0.02 * float(np.max(hi - lo))
+    corners = np.array([[lo[0], lo[1]], [lo[0], hi[1]], [hi[0], lo[1]], [hi[0], hi[1]]])
+    far = corners[int(np.argmax(np.hypot(*(corners - start[1]).T)))]
+    clicks = [start, np.array([start[0], far])]  # finger 2 moves off to the farthest corner of the box
+
+    page.wait_for_selector("#example option", state="attached")
+    page.select_option("#example", label="Key")
+    page.click("#load-example")
+    page.click("#upload")
+    page.wait_for_selector('#job-status[data-status="ready"]', timeout=45_000)
+    assert page.is_enabled("#path-draw")
+    page.click("#path-draw")
+    for waypoint in clicks:
+        for finger in waypoint:
+            page.mouse.click(*_screen(page, *finger))
+        page.wait_for_selector('#path-info[data-state="ready"]')
+    assert page.locator("#finger-u").count() == 0  # in path mode a click is a waypoint, not finger 1
+    drawn = page.eval_on_selector_all("#viewer-path .path-waypoint", "els => els.map(e => [+e.getAttribute('cx'), "
+                                      "+e.getAttribute('cy')])")  # fmt: skip
+    W = np.asarray(drawn, dtype=float).reshape(-1, 2, 2)
+    assert W.shape == (2, 2, 2) and np.allclose(W, np.asarray(clicks), atol=0.02 * float(np.max(hi - lo)))
+    want = reference.check_paths([W]).squeeze
+    info = page.get_attribute("#path-info", "data-caged"), page.get_attribute("#path-info", "data-segment")
+    assert want.violation_segment[0] >= 0, "the path was meant to break"
+    assert info == ("false", str(want.violation_segment[0]))
+    assert page.get_attribute("#path-info", "data-reason") == want.reason_names()[0]
+    for cls in ("path-caged", "path-broken"):
+        assert page.locator(f"#viewer-path .{cls}").count() > 0, cls
+    assert page.locator("#viewer-path .path-violation").count() == 2
+    # the first waypoint alone is caged throughout, in the cage the solver names
+    page.click("#path-clear")
+    for finger in W[0]:
+        page.mouse.click(*_screen(page, *finger))
+    page.wait_for_selector('#path-info[data-state="ready"]')
+    assert page.get_attribute("#path-info", "data-caged") == "true"
+    assert f"cage {int(reference.query(W[:1]).maximal_cage_id[0])}" in page.inner_text("#path-info")
+    assert not page.errors, page.errors

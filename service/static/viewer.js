@@ -153,6 +153,7 @@
     svg.addEventListener("click", onClick);
     svg.addEventListener("mousemove", onMove);
     svg.addEventListener("mouseleave", () => clearHover());
+    document.dispatchEvent(new CustomEvent("caging:picture", { detail: { svg, objectId: state.objectId } })); // paths.js
   }
 
   function worldPoint(event) {
