@@ -155,16 +155,15 @@ class QueryAnswers:
     @classmethod
     def from_rows(cls, rows: list[dict[str, Any]]) -> QueryAnswers:
         """From JSON rows (``QueryResult`` objects as dicts): null becomes NaN or -1."""
-        n = len(rows)
         out = {}
         for f in dataclasses.fields(cls):
             name = f.name
-            if name.endswith("_cage_id"):
-                out[name] = np.fromiter((-1 if r[name] is None else r[name] for r in rows), np.int64, count=n)
-            elif name in ("in_collision", "squeeze_caged", "stretch_caged"):
-                out[name] = np.fromiter((r[name] for r in rows), np.bool_, count=n)
-            else:
-                out[name] = np.fromiter((np.nan if r[name] is None else r[name] for r in rows), np.float64, count=n)
+            values = [r[name] for r in rows]
+            if name in ("in_collision", "squeeze_caged", "stretch_caged"):
+                out[name] = np.array(values, dtype=np.bool_)
+                continue
+            col = np.array(values, dtype=np.float64).reshape(len(rows))  # null becomes NaN
+            out[name] = np.where(np.isnan(col), -1, col).astype(np.int64) if name.endswith("_cage_id") else col
         return cls(**out)
 
 
