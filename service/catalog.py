@@ -14,6 +14,7 @@ import base64
 import binascii
 import dataclasses
 import hashlib
+import json
 import re
 import struct
 import time
@@ -405,6 +406,8 @@ class Catalog:
         parts = []
         for oid, configs in parse_object_queries(body, self.settings.max_batch, self.settings.max_objects):
             try:
+                if isinstance(configs, ApiError):
+                    raise configs
                 analysis = self.ready(oid).analysis
                 if configs.shape[2] != analysis.dim:
                     raise ApiError(
@@ -413,13 +416,14 @@ class Catalog:
                         f"configurations: the object's points have {analysis.dim} coordinates, these "
                         f"{configs.shape[2]}",
                     )
-                head = b'{"object_id":' + dumps(oid) + b',"results":['
+                head = b'{"object_id":' + json.dumps(oid).encode() + b',"results":['
                 parts.append(query_rows(_answer(analysis, configs, False), head, b"]}"))
             except Unavailable:
                 raise
             except ApiError as exc:
-                error = exc.body()["error"]
-                parts.append(dumps({"object_id": oid, "error": {**error, "http_status": exc.http_status}}))
+                error = {**exc.body()["error"], "http_status": exc.http_status}
+                # json (ASCII, escaping): an id that is any JSON string, lone surrogates included, is echoed
+                parts.append(json.dumps({"object_id": oid, "error": error}).encode())
         return b'{"objects":[' + b",".join(parts) + b"]}"
 
     def _planar(self, oid: str, what: str) -> Any:

@@ -155,7 +155,7 @@ class QueryAnswers:
     @classmethod
     def from_rows(cls, rows: list[dict[str, Any]]) -> QueryAnswers:
         """From JSON rows (``QueryResult`` objects as dicts): null becomes NaN or -1."""
-        out = {}
+        out: dict[str, np.ndarray] = {}
         for f in dataclasses.fields(cls):
             name = f.name
             values = [r[name] for r in rows]

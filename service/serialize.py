@@ -411,7 +411,8 @@ def parse_object_queries(body: bytes, max_batch: int, max_objects: int) -> list[
 
 def _parse_object_queries(body: bytes, max_batch: int, max_objects: int) -> list[tuple[str, Any]]:
     """The ``(object_id, configurations)`` of a ``MultiQueryIn`` body, in request order: configurations as an
-    (N, 2, D) float64 array, D = 2 or 3 (checked against each object's dimension later). The batch limit is
+    (N, 2, D) float64 array, D = 2 or 3 (checked against each object's dimension later), or the ``ApiError``
+    of that object's batch when its points mix dimensions. The batch limit is
     on all the configurations together; ``max_objects`` on the objects."""
     doc = _fast_doc(body, None)  # the quotes are counted below, when the number of objects is known
     items = doc.get("objects") if isinstance(doc, dict) and list(doc) == ["objects"] else None
@@ -431,7 +432,7 @@ def _parse_object_queries(body: bytes, max_batch: int, max_objects: int) -> list
             out.append((item["object_id"], arr))
     if out is None:
         parsed = _validated(MultiQueryIn, body)
-        out = [(o.object_id, np.asarray(o.configurations, dtype=np.float64)) for o in parsed.objects]
+        out = [(o.object_id, _same_dimension(o.configurations)) for o in parsed.objects]
     if len(out) > max_objects:
         raise ApiError(
             422,
@@ -441,8 +442,24 @@ def _parse_object_queries(body: bytes, max_batch: int, max_objects: int) -> list
             value=len(out),
             maximum=max_objects,
         )
-    _batch_limit(sum(len(a) for _, a in out), max_batch)
+    _batch_limit(sum(len(a) for _, a in out if isinstance(a, np.ndarray)), max_batch)
     return out
+
+
+def _same_dimension(configurations: list[Any]) -> Any:
+    """Validated configurations as an (N, 2, D) array, or the 422 (an ``ApiError``, answered for that object
+    alone) when their points do not all have the same number of coordinates."""
+    dims = {len(p) for c in configurations for p in c}
+    if len(dims) > 1:
+        first = len(configurations[0][0])
+        i = next(i for i, c in enumerate(configurations) if len(c[0]) != first or len(c[1]) != first)
+        return ApiError(
+            422,
+            "invalid_request",
+            f"configurations[{i}]: points of {first} and of other numbers of coordinates in one object's batch",
+            index=i,
+        )
+    return np.asarray(configurations, dtype=np.float64)
 
 
 def _paths_limits(n_paths: int, n_waypoints: int, max_paths: int, max_waypoints: int) -> None:

@@ -208,6 +208,11 @@ def test_several_objects_in_one_request(server: Server, client: CagingClient, bo
     assert [i["object_id"] for i in items] == [uid, "nope", oid]
     assert items[0]["error"]["code"] == "invalid_request" and items[1]["error"]["code"] == "not_found"
     assert items[2]["results"] == ref.query(a).to_records()
+    mixed = {"objects": [{"object_id": oid, "configurations": [[[0, 0], [1, 1]], [[0, 0, 0], [1, 1, 1]]]},
+                         {"object_id": "\ud800", "configurations": a[:1].tolist()}]}  # fmt: skip
+    items = httpx.post(f"{server.url}/v1/queries", content=json.dumps(mixed)).json()["objects"]
+    assert items[0]["error"]["index"] == 1 and items[1]["error"]["code"] == "not_found"
+    assert items[1]["object_id"] == "\ud800"  # echoed, escaped
     r = httpx.post(f"{server.url}/v1/queries", json={"objects": [{"object_id": oid, "configurations": [[[0, True],
                                                                                                         [1, 1]]]}]})
     assert r.status_code == 422 and r.json()["error"]["errors"][0]["loc"][:2] == ["objects", 0]
