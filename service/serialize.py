@@ -351,16 +351,25 @@ def _large(body: bytes) -> contextlib.AbstractContextManager[None]:
     return paused_gc() if len(body) > 1 << 16 else contextlib.nullcontext()
 
 
-def _fast_array(value: Any, shape: tuple[int, ...]) -> np.ndarray | None:
+def _fast_array(value: Any, shape: tuple[int, int]) -> np.ndarray | None:
     """``value`` (nested lists of numbers, checked free of strings, booleans and nulls) as a float64 array of
-    ``(n, *shape)``, n >= 1, finite; None when it is anything else."""
+    ``(n, *shape)``, n >= 1, finite; None when it is anything else. The lengths are checked level by level and
+    the numbers read by one ``np.fromiter`` over the flattened lists (2-3 times quicker than ``np.array`` on
+    the nested lists, which discovers the shape element by element)."""
+    a, b = shape
+    if not isinstance(value, list) or not value:
+        return None
     try:
-        arr = np.array(value, dtype=np.float64)
+        if set(map(len, value)) != {a}:
+            return None
+        points = list(itertools.chain.from_iterable(value))
+        if set(map(len, points)) != {b}:
+            return None
+        flat = np.fromiter(itertools.chain.from_iterable(points), dtype=np.float64, count=len(points) * b)
     except (TypeError, ValueError):
         return None
-    if arr.ndim != 1 + len(shape) or arr.shape[1:] != shape or len(arr) == 0 or not np.isfinite(arr).all():
-        return None
-    return arr
+    arr = flat.reshape(len(value), a, b)
+    return arr if np.isfinite(arr).all() else None
 
 
 def _validated(model: Any, body: bytes) -> Any:

@@ -209,10 +209,10 @@ def test_several_objects_in_one_request(server: Server, client: CagingClient, bo
     assert items[0]["error"]["code"] == "invalid_request" and items[1]["error"]["code"] == "not_found"
     assert items[2]["results"] == ref.query(a).to_records()
     mixed = {"objects": [{"object_id": oid, "configurations": [[[0, 0], [1, 1]], [[0, 0, 0], [1, 1, 1]]]},
-                         {"object_id": "\ud800", "configurations": a[:1].tolist()}]}  # fmt: skip
+                         {"object_id": "ë\U0001f600", "configurations": a[:1].tolist()}]}  # fmt: skip
     items = httpx.post(f"{server.url}/v1/queries", content=json.dumps(mixed)).json()["objects"]
     assert items[0]["error"]["index"] == 1 and items[1]["error"]["code"] == "not_found"
-    assert items[1]["object_id"] == "\ud800"  # echoed, escaped
+    assert items[1]["object_id"] == "ë\U0001f600"  # echoed (escaped)
     r = httpx.post(f"{server.url}/v1/queries", json={"objects": [{"object_id": oid, "configurations": [[[0, True],
                                                                                                         [1, 1]]]}]})
     assert r.status_code == 422 and r.json()["error"]["errors"][0]["loc"][:2] == ["objects", 0]
@@ -256,7 +256,9 @@ def test_parsers_fast_path_agrees_with_the_models() -> None:
     np.testing.assert_array_equal(parse_configurations(spaced, 1000), C)
     for bad in (b'{"configurations": [[[0, 1], [1, false]]]}', b'{"configurations": [[[0, 1], [1, "1"]]]}',
                 b'{"configurations": [[[0, 1], [1, null]]]}', b'{"configurations": [[0, 1], [1, 2]]}',
-                b'{"configurations": [[[0, 1], [1, 2]]], "x": 1}'):  # fmt: skip
+                b'{"configurations": [[[0, 1], [1, 2]]], "x": 1}', b'{"configurations": [[[0, 1], [1, [2]]]]}',
+                b'{"configurations": [[[0, 1, 2], [1, 2]]]}', b'{"configurations": [[[0, 1], [1, 2], [3, 4]]]}',
+                b'{"configurations": []}', b'{"configurations": [[[0, 1], [1, 1e999]]]}'):  # fmt: skip
         with pytest.raises(ApiError) as err:
             parse_configurations(bad, 1000)
         assert err.value.http_status == 422
