@@ -1,7 +1,7 @@
 """The byte gather behind :func:`service.serialize.json_row_ranges`: row k of the output is the concatenation
 of the byte ranges ``[starts[j, k], starts[j, k] + lengths[j, k])`` of one buffer over the parts j. A loop of
-small copies numpy cannot express without a per-byte index array: bench/bench_service.py measured 150 ms for
-100,000 query answers (19.5 MB) that way, about 15 ms here. Imported on first use, so the CLI's start-up does
+small copies numpy cannot express without a per-byte index array: for 100,000 query answers (19.5 MB) that
+took 150-170 ms, this loop 45-70 ms (the same loaded 2-core machine). Imported on first use, so the CLI's start-up does
 not pay for numba."""
 
 from __future__ import annotations

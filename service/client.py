@@ -9,6 +9,11 @@ Cage lists are paged by the server; ``iter_cages`` follows the pages (an iterato
 first), ``maximal_cages`` / ``minimal_cages`` collect them, and ``cage_arrays`` fetches the columnar export
 (an Arrow IPC stream) as numpy arrays.
 
+Queries travel as Arrow IPC streams by default (``format="json"`` for JSON), numpy in, numpy out;
+``check_paths`` answers paths of waypoints with numpy columns (``solver.PathCheckResult.columns()``),
+``plan_path`` plans a caged path between two placements, and ``query_objects`` asks about several objects in
+one request (per-object errors do not fail the others).
+
 Meshes (3D objects): ``upload_mesh`` takes a file path (STL, OBJ, PLY, GLB, glTF or JSON), bytes with their
 ``file_type``, a trimesh object, a ``{"mesh": ...}`` dict, or vertices and faces arrays; ``query`` takes
 configurations of shape (N, 2, 3); ``caging_region`` and ``scene`` download the caging region (GLB, STL or

@@ -5,7 +5,10 @@ Duck-typed over the solver's result objects (docs/architecture.md), so importing
 Cages are written from the table's numpy columns, never from per-cage dicts: orjson turns each whole column
 into JSON text at once, the text of every row's value is located in it with numpy, and the rows are
 assembled by one vectorized gather of byte ranges (:func:`json_rows`). Large lists are written in chunks
-of ``CHUNK_ROWS`` cages, so memory stays bounded whatever the number of cages.
+of ``CHUNK_ROWS`` cages, so memory stays bounded whatever the number of cages. Query answers and path
+verdicts are written the same way (a null is a row pointed at the text ``null``; a nested object is a part
+whose rows are themselves gathered rows), and request bodies of numbers are read by orjson and numpy
+(:func:`parse_configurations`, :func:`parse_paths`), their models naming what is wrong otherwise.
 """
 
 from __future__ import annotations
