@@ -596,13 +596,13 @@ def _run_worker(args: argparse.Namespace) -> int:
 COMMANDS: list[Command] = [
     Command("solve", "compute the maximal and minimal cages of an object", _add_solve, _run_solve),
     Command("query", "answer caging queries for finger configurations", _add_query, _run_query),
-    Command("path", "check paths of finger motions exactly: caged throughout, first violation, least margin",
-            _add_path, _run_path),
-    Command("plan", "plan a caged path of finger motions between two placements", _add_plan, _run_plan),
     Command("serve", "run the HTTP API (and, in the embedded mode, a worker)", _add_serve, _run_serve),
     Command("worker", "run job workers (scale-out mode: as many as needed)", _add_worker, _run_worker),
     Command("render", "draw an object's cages (and a caging region): SVG, or a mesh's glTF scene", _add_render,
             _run_render),
+    Command("path", "check paths of finger motions exactly: caged throughout, first violation, least margin",
+            _add_path, _run_path),
+    Command("plan", "plan a caged path of finger motions between two placements", _add_plan, _run_plan),
 ]
 
 

@@ -237,6 +237,10 @@ def _paths(paths: Any, offsets: Any) -> tuple[np.ndarray, np.ndarray]:
     return (np.concatenate(parts) if parts else np.zeros((0, 2, 2))), off
 
 
+def _is_arrow(response: httpx.Response) -> bool:
+    return response.headers.get("content-type", "").split(";")[0].strip().lower() == _ARROW_STREAM
+
+
 def _placement(x: Any, name: str) -> list[list[float]]:
     a = np.asarray(x, dtype=np.float64)
     if a.shape != (2, 2):
@@ -519,6 +523,8 @@ class _Operations:
             return QueryAnswers.from_json(response.content)
         body = to_stream({"configurations": arr})
         response = yield from self._call("POST", path, body, accept=_ARROW_STREAM, content_type=_ARROW_STREAM)
+        if not _is_arrow(response):  # a server (or proxy) that answers JSON whatever it is asked
+            return QueryAnswers.from_json(response.content)
         return QueryAnswers.from_columns(read_stream(response.content)[0])
 
     def _op_query_objects(self, queries: Any) -> _Op[list[QueryAnswers | CagingAPIError]]:
@@ -559,6 +565,9 @@ class _Operations:
                 return _path_columns_from_rows(orjson.loads(response.content)["results"])
         body = to_stream({"paths": Ragged(off, W)})
         response = yield from self._call("POST", path, body, accept=_ARROW_STREAM, content_type=_ARROW_STREAM)
+        if not _is_arrow(response):
+            with paused_gc():
+                return _path_columns_from_rows(orjson.loads(response.content)["results"])
         columns = read_stream(response.content)[0]
         return {k: v for k, v in columns.items() if isinstance(v, np.ndarray)}
 
