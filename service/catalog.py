@@ -448,6 +448,8 @@ class Catalog:
             result = analysis.check_paths(W, offsets)
         except solver.InvalidConfigurationError as exc:
             raise _path_error(exc) from None
+        except solver.CagingError as exc:  # the solver's safety limit on the events of one segment
+            raise ApiError(422, "limit_exceeded", str(exc), limit="segment_events") from None
         if answer == ARROW_STREAM:
             columns, meta = path_columns(result)
             return to_stream(columns, {**meta, "object_id": oid})
@@ -465,6 +467,8 @@ class Catalog:
             plan = analysis.plan_path(request.start, request.goal, request.problem)
         except solver.InvalidConfigurationError as exc:
             raise _path_error(exc) from None
+        except ValueError as exc:  # the problem was not analysed for this object
+            raise ApiError(422, "unsupported", str(exc)) from None
         return dumps(plan.to_dict())
 
     def delete(self, oid: str) -> None:
