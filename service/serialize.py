@@ -338,10 +338,17 @@ def paused_gc() -> Iterator[None]:
                 gc.enable()
 
 
-def _fast_doc(body: bytes, quotes: int | None) -> Any:
-    """The parsed JSON of a body of numbers whose only strings are its ``quotes / 2`` keys and ids, or None
-    (then the body is validated by its model, which names what is wrong)."""
-    if (quotes is not None and body.count(b'"') != quotes) or b"true" in body or b"false" in body or b"null" in body:
+_NUMBERS = b"0123456789.,-+eE[] \n\t\r"  # the bytes of JSON numbers, of arrays and of whitespace
+
+
+def _fast_doc(body: bytes, key: str | None) -> Any:
+    """The parsed JSON of a body ``{key: <nested arrays of numbers>}``, or None when it is anything else (then
+    the body is validated by its model, which names what is wrong). With ``key`` None, any body without
+    booleans and nulls (its strings are checked by the caller)."""
+    if key is not None:
+        if body.translate(None, _NUMBERS) != ('{"' + key + '":}').encode().translate(None, _NUMBERS):
+            return None
+    elif b"true" in body or b"false" in body or b"null" in body:
         return None
     try:
         return orjson.loads(body)
@@ -403,7 +410,7 @@ def parse_configurations(body: bytes, max_batch: int, dim: int = 2) -> np.ndarra
     is named in the body). A body of numbers only is read by orjson and numpy; anything else by its model.
     """
     with _large(body):
-        doc = _fast_doc(body, 2)
+        doc = _fast_doc(body, "configurations")
         arr = None
         if isinstance(doc, dict) and list(doc) == ["configurations"]:
             arr = _fast_array(doc["configurations"], (2, dim))
@@ -497,7 +504,7 @@ def _parse_paths(body: bytes, max_paths: int, max_waypoints: int) -> tuple[np.nd
     """Validate a ``PathsIn`` body: the waypoints of every path as one (S, 2, 2) float64 array and the path
     offsets (P + 1,) (path i owns waypoints ``offsets[i]:offsets[i + 1]``). A 422 names the path and the
     waypoint (``paths[i][k]``) of what is wrong, or the limit (``paths``, ``path_waypoints``) exceeded."""
-    doc = _fast_doc(body, 2)
+    doc = _fast_doc(body, "paths")
     paths = doc.get("paths") if isinstance(doc, dict) and list(doc) == ["paths"] else None
     W = None
     if isinstance(paths, list) and paths and all(isinstance(p, list) and p for p in paths):
