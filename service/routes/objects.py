@@ -102,6 +102,30 @@ def _body_openapi(*models: type[Any], files: tuple[str, ...] = ()) -> dict[str, 
     return {"required": True, "content": content}
 
 
+def _query_openapi() -> dict[str, Any]:
+    """The query route reads its request itself (the hot path: no dependency or parameter machinery per
+    request), so its parameters, security and body are declared here for the spec."""
+    on_collision = "report: in_collision=true with null d values; reject: 422 listing the indices"
+    binary = {"schema": {"type": "string", "format": "binary"}}
+    body = _body_openapi(QueryIn, MeshQueryIn)
+    body["content"][ARROW_STREAM] = binary
+    return {
+        "parameters": [
+            {"in": "path", "name": "object_id", "required": True, "schema": {"type": "string", "title": "Object Id"}},
+            {
+                "in": "query",
+                "name": "on_collision",
+                "required": False,
+                "description": on_collision,
+                "schema": {"type": "string", "enum": list(_ON_COLLISION), "default": "report"},
+            },
+        ],
+        "security": [{"APIKeyHeader": []}],
+        "requestBody": body,
+        "responses": {"200": {"content": {ARROW_STREAM: binary}}},
+    }
+
+
 def _location(object_id: str) -> str:
     return f"/v1/objects/{object_id}"
 
@@ -165,10 +189,10 @@ def _answer_type(accept: str | None, default: str) -> str:
     return best
 
 
-def _columnar_openapi(model: type[Any], answer: type[Any], path_params: bool = True) -> dict[str, Any]:
+def _columnar_openapi(model: type[Any], answer: type[Any]) -> dict[str, Any]:
     """The spec of a route that takes and answers JSON or an Arrow IPC stream (docs/service.md: the schemas)."""
     binary = {"schema": {"type": "string", "format": "binary"}}
-    spec: dict[str, Any] = {
+    return {
         "requestBody": {
             "required": True,
             "content": {_JSON: {"schema": _flat_schema(model)}, ARROW_STREAM: binary},
@@ -179,31 +203,6 @@ def _columnar_openapi(model: type[Any], answer: type[Any], path_params: bool = T
                 "content": {_JSON: {"schema": _flat_schema(answer)}, ARROW_STREAM: binary},
             }
         },
-    }
-    return spec
-
-
-def _query_openapi() -> dict[str, Any]:
-    """The query route reads its request itself (the hot path: no dependency or parameter machinery per
-    request), so its parameters, security and body are declared here for the spec."""
-    on_collision = "report: in_collision=true with null d values; reject: 422 listing the indices"
-    binary = {"schema": {"type": "string", "format": "binary"}}
-    body = _body_openapi(QueryIn, MeshQueryIn)
-    body["content"][ARROW_STREAM] = binary
-    return {
-        "parameters": [
-            {"in": "path", "name": "object_id", "required": True, "schema": {"type": "string", "title": "Object Id"}},
-            {
-                "in": "query",
-                "name": "on_collision",
-                "required": False,
-                "description": on_collision,
-                "schema": {"type": "string", "enum": list(_ON_COLLISION), "default": "report"},
-            },
-        ],
-        "security": [{"APIKeyHeader": []}],
-        "requestBody": body,
-        "responses": {"200": {"content": {ARROW_STREAM: binary}}},
     }
 
 
