@@ -25,7 +25,8 @@ _U = [[[0.0, 0.0], [3.0, 0.0], [3.0, 1.0], [2.0, 1.0], [2.0, 0.4], [1.0, 0.4], [
 
 
 def compile_kernels(meshes: bool = True) -> float:
-    """Run every kernel once — analysis with both maximal-cage methods, the artifact, queries; and, with the
+    """Run every kernel once — analysis with both maximal-cage methods, the artifact, queries, path checks, the
+    JSON writer's gather; and, with the
     [3d] extra, the analysis of a small mesh (the first example of the 3D viewer), its queries and a caging
     region (unless ``meshes`` is False: ``CAGING_WARMUP_3D=false``) — and return the seconds it took (mostly
     compilation when numba's cache is cold; loading the 3D kernels from a warm cache takes about 1.5 s)."""
@@ -39,6 +40,11 @@ def compile_kernels(meshes: bool = True) -> float:
         analysis = solver.analyze(_U, method=method)
         analysis.query(configs)
         solver.Analysis.from_bytes(analysis.to_bytes()).query(configs)
+        assert isinstance(analysis, solver.Analysis)  # polygons (analyze answers a MeshAnalysis for a mesh)
+        analysis.check_paths([configs])  # the path checks of /paths
+    from service._gather import gather  # the JSON writer's gather
+
+    gather(np.zeros(1, np.uint8), np.zeros((1, 1), np.int64), np.ones((1, 1), np.int64), np.zeros(1, np.uint8), 0)
     if meshes:
         _compile_3d()
     return time.perf_counter() - started
