@@ -159,6 +159,7 @@
     svg.addEventListener("click", onClick);
     svg.addEventListener("mousemove", onMove);
     svg.addEventListener("mouseleave", () => clearHover());
+    document.dispatchEvent(new CustomEvent("caging:picture", { detail: { svg, objectId: state.objectId } })); // paths.js
   }
 
   function worldPoint(event) {
@@ -285,6 +286,7 @@
 
   async function showAnalysis(id) {
     setJob(1, "drawing", "analysed: drawing the cages…");
+    state.objectId = id; // before the picture is mounted: its "caging:picture" event names the object
     let svg;
     try {
       svg = await drawPicture(id);
@@ -292,7 +294,6 @@
       setJob(1, "failed", `picture failed: ${e.message}`);
       return;
     }
-    state.objectId = id;
     let totals;
     try {
       totals = await listCages(id);
