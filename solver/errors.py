@@ -6,6 +6,7 @@ __all__ = [
     "CagingError",
     "InvalidObjectError",
     "LimitExceededError",
+    "InvalidFormatError",
     "InvalidConfigurationError",
     "ArtifactError",
     "InvalidMeshError",
@@ -54,6 +55,42 @@ class LimitExceededError(InvalidObjectError):
     def to_dict(self) -> dict[str, object]:
         d = super().to_dict()
         d.update(limit=self.limit, value=self.value, maximum=self.maximum)
+        return d
+
+
+class InvalidFormatError(InvalidObjectError):
+    """A GeoJSON, WKT or shapely object, or a mask, that does not describe polygons (:mod:`solver.formats`,
+    :mod:`solver.trace`): wrong geometry type, empty, bad or 3D coordinates, a conflicting finger radius.
+
+    ``format`` names the input format; ``feature`` is the index of a GeoJSON feature, ``polygon`` the index of
+    the polygon in the document produced (polygons in reading order), ``ring`` the ring in that polygon (0: the
+    exterior, 1...: the holes), ``vertex`` the position in that ring as given; each is None when the problem
+    is not tied to one.
+    """
+
+    def __init__(
+        self,
+        reason: str,
+        format: str,
+        *,
+        feature: int | None = None,
+        polygon: int | None = None,
+        ring: int | None = None,
+        vertex: int | None = None,
+    ) -> None:
+        self.format = format
+        self.feature = feature
+        self.ring = ring
+        parts = (("feature", feature), ("polygon", polygon), ("ring", ring), ("position", vertex))
+        where = [f"{k} {v}" for k, v in parts if v is not None]
+        CagingError.__init__(self, f"{format}: {', '.join(where)}: {reason}" if where else f"{format}: {reason}")
+        self.reason = reason
+        self.polygon = polygon
+        self.vertex = vertex
+
+    def to_dict(self) -> dict[str, object]:
+        d = super().to_dict()
+        d.update(format=self.format, feature=self.feature, ring=self.ring)
         return d
 
 
