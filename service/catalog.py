@@ -51,6 +51,7 @@ __all__ = [
     "decode_cursor",
     "DEFAULT_PAGE",
     "MESH_TYPES",
+    "GEO_TYPES",
 ]
 
 _OBJECT_ID = re.compile(r"[0-9a-f]{64}")
@@ -65,6 +66,9 @@ MESH_TYPES = {
     "model/gltf+json": "gltf",
     "model/x-ply": "ply",
 }
+#: Polygon uploads in other formats (``solver.formats``): media type -> format. WKT has no registered media
+#: type: ``text/wkt`` is ours, ``application/wkt`` is accepted as its alias.
+GEO_TYPES = {"application/geo+json": "geojson", "text/wkt": "wkt", "application/wkt": "wkt"}
 _NO_3D = "this service is installed without the [3d] extra (pip install 'two-finger-caging[3d]'), so it takes no meshes"
 
 
@@ -134,15 +138,39 @@ class Catalog:
         self.store = store
         self.queue = queue
 
-    def submit_upload(self, media_type: str, body: bytes) -> ObjectRecord:
-        """``submit`` for an upload body: JSON (polygons or a mesh) or a mesh file of a type in MESH_TYPES."""
+    def submit_upload(self, media_type: str, body: bytes, finger_radius: float | None = None) -> ObjectRecord:
+        """``submit`` for an upload body: JSON (polygons or a mesh), GeoJSON or WKT (a type in GEO_TYPES) or a
+        mesh file (a type in MESH_TYPES). ``finger_radius`` (the query parameter) must agree with a radius the
+        body states (a 422 naming both otherwise); meshes take none."""
+        if finger_radius is not None and (media_type in MESH_TYPES or _is_mesh_json(body)):
+            msg = "the finger_radius parameter is for polygons: a mesh states it in its JSON"
+            raise validation_error([{"loc": ["query", "finger_radius"], "msg": msg, "type": "value_error"}])
         if media_type in MESH_TYPES:
             return self.submit_mesh_file(body, MESH_TYPES[media_type], media_type)
-        return self.submit_json(body)
+        if media_type in GEO_TYPES:
+            return self.submit_geo(body, GEO_TYPES[media_type], finger_radius)
+        return self.submit_json(body, finger_radius)
 
-    def submit_json(self, body: bytes) -> ObjectRecord:
+    def submit_geo(self, body: bytes, fmt: str, finger_radius: float | None = None) -> ObjectRecord:
+        """``submit`` for a GeoJSON or WKT body (``fmt``): converted to the object document by
+        ``solver.formats``, so the object has the id of its JSON form; a 422 naming the feature, polygon, ring
+        and position of what is wrong."""
+        from solver import formats
+
+        convert = formats.from_geojson if fmt == "geojson" else formats.from_wkt
+        try:
+            doc = convert(body, finger_radius)
+        except solver.InvalidObjectError as exc:
+            raise solver_error(exc) from None
+        try:
+            parsed = ObjectIn.model_validate(doc)
+        except ValidationError as exc:
+            raise validation_error(exc.errors(include_url=False, include_input=False), strip=None) from None
+        return self.submit(parsed)
+
+    def submit_json(self, body: bytes, finger_radius: float | None = None) -> ObjectRecord:
         """``submit`` for a JSON body (an ``ObjectIn`` or a ``MeshIn``); a 422 naming the position of what is
-        invalid."""
+        invalid. ``finger_radius`` applies to polygons whose body states none, and must equal one it states."""
         model: type[ObjectIn] | type[MeshIn] = MeshIn if _is_mesh_json(body) else ObjectIn
         try:
             parsed = model.model_validate_json(body)
@@ -157,6 +185,17 @@ class Catalog:
                 )
             )
             return self.submit_mesh(mesh)
+        if finger_radius is not None:
+            from solver.formats import resolve_finger_radius
+
+            stated = [("the body's finger_radius", parsed.finger_radius)]
+            if "finger_radius" not in parsed.model_fields_set:
+                stated = []
+            try:
+                radius = resolve_finger_radius(finger_radius, stated, "JSON")
+            except solver.InvalidObjectError as exc:
+                raise solver_error(exc) from None
+            parsed = parsed.model_copy(update={"finger_radius": radius})
         return self.submit(parsed)
 
     def submit_mesh_file(self, body: bytes, file_type: str, media_type: str) -> ObjectRecord:
@@ -174,7 +213,7 @@ class Catalog:
                 "unsupported_media_type",
                 f"Content-Type {media_type!r} is not accepted here: {_NO_3D}",
                 content_type=media_type,
-                accepted=["application/json"],
+                accepted=["application/json", *GEO_TYPES],
                 extra="3d",
             ) from None
         return self.submit_mesh(mesh)

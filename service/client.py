@@ -9,6 +9,9 @@ Cage lists are paged by the server; ``iter_cages`` follows the pages (an iterato
 first), ``maximal_cages`` / ``minimal_cages`` collect them, and ``cage_arrays`` fetches the columnar export
 (an Arrow IPC stream) as numpy arrays.
 
+``upload`` takes polygons, an object document dict, a GeoJSON dict or a shapely geometry (sent as GeoJSON):
+the same object in any form has the same id.
+
 Meshes (3D objects): ``upload_mesh`` takes a file path (STL, OBJ, PLY, GLB, glTF or JSON), bytes with their
 ``file_type``, a trimesh object, a ``{"mesh": ...}`` dict, or vertices and faces arrays; ``query`` takes
 configurations of shape (N, 2, 3); ``caging_region`` and ``scene`` download the caging region (GLB, STL or
@@ -73,6 +76,8 @@ MESH_MEDIA_TYPES = {
     "gltf": "model/gltf+json",
     "json": "application/json",
 }
+GEOJSON = "application/geo+json"
+_JSON = "application/json"
 _REGION_TYPES = {"json": "application/json", "glb": "model/gltf-binary", "stl": "model/stl"}
 
 _RETRY_STATUS = {429, 503}
@@ -214,6 +219,19 @@ def _mesh_body(source: Any, faces: Any, file_type: str | None, finger_radius: fl
     return data, media_type
 
 
+def _object_body(source: Any, finger_radius: float | None) -> tuple[bytes, str, dict[str, Any] | None]:
+    """The upload body of a polygon object, its media type and query parameters (see ``upload``)."""
+    dump = orjson.OPT_SERIALIZE_NUMPY
+    params = None if finger_radius is None else {"finger_radius": repr(float(finger_radius))}
+    geo = getattr(source, "__geo_interface__", None)
+    if geo is not None:
+        return orjson.dumps(geo, option=dump), GEOJSON, params
+    if isinstance(source, dict):
+        return orjson.dumps(source, option=dump), GEOJSON if "type" in source else _JSON, params
+    doc = {"polygons": [np.asarray(p, dtype=np.float64) for p in source], "finger_radius": float(finger_radius or 0.0)}
+    return orjson.dumps(doc, option=dump), _JSON, None
+
+
 class _Operations:
     """Every API call, written once as a generator over requests; subclasses drive it sync or async."""
 
@@ -287,10 +305,14 @@ class _Operations:
                 raise _error(outcome)
             return outcome
 
-    def _op_upload(self, polygons: Any, finger_radius: float = 0.0) -> _Op[ObjectAccepted]:
-        """Upload an object (polygons as nested lists or arrays); its id and status (queued, running or ready)."""
-        doc = {"polygons": [np.asarray(p, dtype=np.float64) for p in polygons], "finger_radius": float(finger_radius)}
-        response = yield from self._call("POST", "/v1/objects", orjson.dumps(doc, option=orjson.OPT_SERIALIZE_NUMPY))
+    def _op_upload(self, polygons: Any, finger_radius: float | None = None) -> _Op[ObjectAccepted]:
+        """Upload an object: polygons as nested lists or arrays, an object document dict (``{"polygons", ...}``),
+        a GeoJSON dict (Polygon, MultiPolygon, Feature, FeatureCollection), or a shapely Polygon / MultiPolygon
+        (anything with ``__geo_interface__``; sent as GeoJSON, every float exactly). ``finger_radius`` defaults
+        to the one the object states, else 0; a different one is a 422. Its id and status (queued, running or
+        ready): the same object in any form has the same id."""
+        body, media_type, params = _object_body(polygons, finger_radius)
+        response = yield from self._call("POST", "/v1/objects", body, params=params, content_type=media_type)
         return ObjectAccepted.model_validate_json(response.content)
 
     def _op_upload_mesh(

@@ -233,7 +233,8 @@ def test_bodies_that_are_not_json_are_415(server: Server, ready_id: str, content
         error = _error(r, 415, "unsupported_media_type")
         assert error["content_type"] == content_type and content_type in error["message"]
         uploads = ["model/stl", "model/obj", "model/gltf-binary", "model/gltf+json", "model/x-ply"]  # meshes
-        assert error["accepted"] == ["application/json"] + (uploads if path == "/v1/objects" else [])
+        polygons = ["application/geo+json", "text/wkt", "application/wkt"]  # GeoJSON, WKT
+        assert error["accepted"] == ["application/json"] + (polygons + uploads if path == "/v1/objects" else [])
     for content_type in ("application/json; charset=utf-8", "application/problem+json"):  # still JSON
         r = httpx.post(f"{server.url}/v1/objects/{ready_id}/queries", content=json.dumps(QUERY),
                        headers={"Content-Type": content_type})  # fmt: skip

@@ -19,7 +19,7 @@ import pytest
 from _service_server import REPO, Server
 
 import solver
-from service.catalog import mesh_object_id
+from service.catalog import GEO_TYPES, mesh_object_id
 from service.client import AsyncCagingClient, CagingAPIError, CagingClient
 from service.columnar import Ragged, read_stream
 from tests.bruteforce3d import inside_mesh
@@ -381,7 +381,7 @@ def test_a_service_without_the_3d_extra_names_it(tmp_path: Path) -> None:
     srv = Server(tmp_path / "data", {"PYTHONPATH": str(site)}, extra=["--no-worker"]).start()
     try:
         err = _error(_post(srv, _files(DISC)["stl"][0], "model/stl"), 415, "unsupported_media_type")
-        assert err["extra"] == "3d" and "[3d]" in err["message"] and err["accepted"] == ["application/json"]
+        assert err["extra"] == "3d" and "[3d]" in err["message"] and err["accepted"] == ["application/json", *GEO_TYPES]
         err = _error(_post(srv, orjson.dumps(_doc(DISC)), "application/json"), 422, "missing_dependency")
         assert err["extra"] == "3d" and err["package"] == "tetgen"
         planar = {"polygons": [[[0, 0], [1, 0], [1, 1], [0, 1]]]}

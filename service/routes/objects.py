@@ -9,7 +9,7 @@ from fastapi import APIRouter, Depends, Query, Request, Response
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import StreamingResponse
 
-from service.catalog import DEFAULT_PAGE, MESH_TYPES, CageQuery, Catalog
+from service.catalog import DEFAULT_PAGE, GEO_TYPES, MESH_TYPES, CageQuery, Catalog
 from service.columnar import ARROW_STREAM
 from service.deps import JSON, CatalogDep, SettingsDep, read_body, require_api_key
 from service.errors import validation_error
@@ -89,6 +89,21 @@ def _body_openapi(*models: type[Any], files: tuple[str, ...] = ()) -> dict[str, 
     for media_type in files:
         content[media_type] = {"schema": {"type": "string", "format": "binary"}}
     return {"required": True, "content": content}
+
+
+def _upload_openapi() -> dict[str, Any]:
+    """The upload's body: JSON, GeoJSON, WKT or a mesh file."""
+    body = _body_openapi(ObjectIn, MeshIn, files=tuple(MESH_TYPES))
+    geojson = "a Polygon, MultiPolygon, Feature or FeatureCollection of those (RFC 7946); each polygon's first ring "
+    geojson += "is its exterior, the others its holes; the radius from a finger_radius property or parameter"
+    wkt = "POLYGON or MULTIPOLYGON (x y coordinates); the radius from the finger_radius parameter"
+    for media_type, fmt in GEO_TYPES.items():
+        if fmt == "geojson":
+            schema = {"type": "object", "required": ["type"], "description": geojson}
+        else:
+            schema = {"type": "string", "description": wkt, "example": "POLYGON ((0 0, 3 0, 3 1, 0 1, 0 0))"}
+        body["content"][media_type] = {"schema": schema}
+    return {"requestBody": body}
 
 
 def _query_openapi() -> dict[str, Any]:
@@ -173,23 +188,37 @@ async def query_object(request: Request) -> Response:
         **_BAD_BODY,
         **_UNAVAILABLE,
     },
-    openapi_extra={"requestBody": _body_openapi(ObjectIn, MeshIn, files=tuple(MESH_TYPES))},
+    openapi_extra=_upload_openapi(),
 )
 async def create_object(
-    request: Request, response: Response, catalog: CatalogDep, settings: SettingsDep
+    request: Request,
+    response: Response,
+    catalog: CatalogDep,
+    settings: SettingsDep,
+    finger_radius: Annotated[
+        float | None,
+        Query(
+            ge=0.0,
+            allow_inf_nan=False,
+            description="The finger radius of a GeoJSON, WKT or JSON polygon upload; a radius the body states "
+            "(GeoJSON's finger_radius property, JSON's finger_radius) must be equal. Default: the body's, else 0",
+        ),
+    ] = None,
 ) -> ObjectAccepted:
     """Upload an object; its id is the hash of its canonical geometry, radius and the solver's format version.
 
     JSON: polygons ``{"polygons", "finger_radius"}`` or a mesh ``{"mesh": {"vertices", "faces"},
     "finger_radius"}``; or a mesh file (``model/stl``, ``model/obj``, ``model/x-ply``, ``model/gltf-binary``,
-    ``model/gltf+json`` with embedded buffers): the same mesh in any form has the same id. A body larger than
+    ``model/gltf+json`` with embedded buffers): the same mesh in any form has the same id. Polygons also as
+    GeoJSON (``application/geo+json``) or WKT (``text/wkt``, alias ``application/wkt``), with the radius
+    in ``finger_radius``: the same object has the id of its JSON form. A body larger than
     any valid object can be (``object_body_limit``, ``mesh_body_limit`` for files) is refused before it is
     parsed; invalid meshes are a 422 naming the face, edge or vertex."""
     header = (request.headers.get("content-type") or _JSON).split(";", 1)[0].strip().lower()
     limit = settings.mesh_body_limit if header in MESH_TYPES else settings.object_body_limit
-    media_type, body = await read_body(request, accepted=(_JSON, *MESH_TYPES), max_bytes=limit)
+    media_type, body = await read_body(request, accepted=(_JSON, *GEO_TYPES, *MESH_TYPES), max_bytes=limit)
     # Parsing, validating and hashing a large object takes a while: never on the event loop.
-    record = await run_in_threadpool(catalog.submit_upload, media_type, body)
+    record = await run_in_threadpool(catalog.submit_upload, media_type, body, finger_radius)
     response.headers["Location"] = _location(record.object_id)
     if record.state == "ready":
         response.status_code = 200
