@@ -1,8 +1,10 @@
-"""The ``caging`` command: ``solve``, ``query``, ``render``, ``serve`` and ``worker``.
+"""The ``caging`` command: ``solve``, ``query``, ``render``, ``trace``, ``serve`` and ``worker``.
 
-``OBJECT`` is a JSON file of polygons (``{"polygons", "finger_radius"}``) or of a mesh (``{"mesh":
-{"vertices", "faces"}, "finger_radius"}``), or a mesh file (``.stl .obj .ply .glb .gltf``): a mesh is analysed
+``OBJECT`` is read by its extension: a JSON file of polygons (``{"polygons", "finger_radius"}``) or of a mesh
+(``{"mesh": {"vertices", "faces"}, "finger_radius"}``), GeoJSON (``.geojson``) or WKT (``.wkt``) polygons
+(``solver.formats``; ``--finger-radius``), or a mesh file (``.stl .obj .ply .glb .gltf``): a mesh is analysed
 in 3D (maximal cages only), its configurations have three coordinates and ``render`` draws it as a glTF scene.
+``trace`` turns a mask image into an object (``solver.trace``, the ``[trace]`` extra).
 
 Each subcommand is a ``Command``: a name, a help line, a function that adds its arguments and one that runs
 it. ``COMMANDS`` lists them; a new subcommand is one more entry (``main`` builds the parser from the list).
@@ -97,20 +99,42 @@ def _progress() -> tuple[Callable[[float, str], None] | None, Callable[[], None]
 
 
 _MESH_SUFFIXES = (".stl", ".obj", ".ply", ".glb", ".gltf")
+#: Polygon files in other formats (``solver.formats``) by extension.
+_GEO_SUFFIXES = (".geojson", ".wkt")
+_SUFFIXES = (".json", *_GEO_SUFFIXES, *_MESH_SUFFIXES)
 
 
-def _load(path: str) -> Any:
-    """The object of ``OBJECT``: polygons (an ``ObjectIn``) or a mesh (a ``solver.Mesh``), validated."""
+def _load(path: str, finger_radius: float | None = None) -> Any:
+    """The object of ``OBJECT``: polygons (an ``ObjectIn``) or a mesh (a ``solver.Mesh``), validated. The format
+    is the extension's: ``.json`` (or ``-``, stdin), ``.geojson``, ``.wkt``, or a mesh file. ``finger_radius``
+    (``--finger-radius``) must agree with a radius the file states."""
     import solver
     from service.schemas import MeshIn, ObjectIn
 
+    suffix = "" if path == "-" else Path(path).suffix.lower()
+    if suffix not in _SUFFIXES and path != "-":
+        raise CommandError(f"{path}: unknown extension {suffix or '(none)'!r}: expected one of {' '.join(_SUFFIXES)}")
+    no_radius = f"{path}: --finger-radius is for polygons: a mesh states it in its JSON"
     try:
-        if Path(path).suffix.lower() in _MESH_SUFFIXES:
+        if suffix in _MESH_SUFFIXES:
+            if finger_radius is not None:
+                raise CommandError(no_radius)
             return solver.load_mesh(path)
-        doc = _read_json(path)
-        if isinstance(doc, dict) and "mesh" in doc:
-            _validated(MeshIn, doc, path)
-            return solver.mesh_from_json(doc)
+        from solver import formats
+
+        if suffix in _GEO_SUFFIXES:
+            convert = formats.from_geojson if suffix == ".geojson" else formats.from_wkt
+            doc = convert(Path(path).read_bytes(), finger_radius)
+        else:
+            doc = _read_json(path)
+            if isinstance(doc, dict) and "mesh" in doc:
+                if finger_radius is not None:
+                    raise CommandError(no_radius)
+                _validated(MeshIn, doc, path)
+                return solver.mesh_from_json(doc)
+            if isinstance(doc, dict) and finger_radius is not None:
+                stated = [("the file's finger_radius", doc["finger_radius"])] if "finger_radius" in doc else []
+                doc = {**doc, "finger_radius": formats.resolve_finger_radius(finger_radius, stated, "JSON")}
     except OSError as exc:
         raise CommandError(f"cannot read {path}: {exc.strerror or exc}") from None
     except solver.CagingError as exc:
@@ -123,7 +147,7 @@ def _analyze(args: argparse.Namespace, *, maximal: bool, minimal: bool, obj: Any
     mesh (maximal cages only)."""
     import solver
 
-    obj = _load(args.object) if obj is None else obj
+    obj = _load(args.object, args.finger_radius) if obj is None else obj
     mesh = isinstance(obj, solver.Mesh)
     if mesh and args.method != "convex":
         raise CommandError(f"{args.object}: a mesh is analysed by convex cells only (--method convex)")
@@ -181,8 +205,15 @@ def _add_common(p: argparse.ArgumentParser, output: str = "OUT.json") -> None:
     p.add_argument(
         "object",
         metavar="OBJECT",
-        help='{"polygons": [[[x, y], ...], ...], "finger_radius": 0} (JSON), or a mesh: .stl .obj .ply .glb .gltf, '
-        'or JSON {"mesh": {"vertices": [[x, y, z], ...], "faces": [[i, j, k], ...]}}',
+        help='by extension: .json {"polygons": [[[x, y], ...], ...], "finger_radius": 0}, .geojson (Polygon, '
+        "MultiPolygon, Feature or FeatureCollection), .wkt (POLYGON or MULTIPOLYGON), or a mesh: .stl .obj .ply "
+        '.glb .gltf, or .json {"mesh": {"vertices": [[x, y, z], ...], "faces": [[i, j, k], ...]}}',
+    )
+    p.add_argument(
+        "--finger-radius",
+        type=float,
+        metavar="R",
+        help="the finger radius of polygons (a radius the file states must be equal; default: the file's, else 0)",
     )
     p.add_argument("--method", choices=("convex", "edges"), default="convex", help="maximal-cage method")
     p.add_argument("-o", "--output", metavar=output, help="write here instead of stdout")
@@ -291,7 +322,7 @@ def _run_query(args: argparse.Namespace) -> int:
     import solver
     from service.serialize import results_json
 
-    obj = _load(args.object)
+    obj = _load(args.object, args.finger_radius)
     configs = _configurations(args.configs, 3 if isinstance(obj, solver.Mesh) else 2)  # bad input: before the work
     analysis = _analyze(args, maximal=True, minimal=True, obj=obj)
     try:
@@ -361,7 +392,7 @@ def _run_render(args: argparse.Namespace) -> int:
     from solver.region import caging_region
     from solver.render import render_svg
 
-    obj = _load(args.object)
+    obj = _load(args.object, args.finger_radius)
     if isinstance(obj, solver.Mesh):
         return _run_render_mesh(args, obj)
     if (args.output or "").lower().endswith(".glb"):
@@ -380,6 +411,40 @@ def _run_render(args: argparse.Namespace) -> int:
     if region is not None and args.region_json:
         _write(region.to_dict(), args.region_json)
     _write_out(svg.encode(), args.output)
+    return 0
+
+
+# -- trace ---------------------------------------------------------------------------------------------------
+
+
+def _add_trace(p: argparse.ArgumentParser) -> None:
+    p.add_argument("mask", metavar="MASK.png", help="a binary silhouette image (white object on black; PNG, ...)")
+    p.add_argument(
+        "--tolerance", type=float, default=0.5, metavar="PX", help="simplify the outline by at most PX pixels"
+    )
+    p.add_argument("--finger-radius", type=float, metavar="R", help="the object's finger radius, in pixels")
+    p.add_argument("--threshold", type=int, default=128, help="gray values at least this are the object")
+    p.add_argument("--y-down", action="store_true", help="image coordinates (y down) instead of y up")
+    p.add_argument("-o", "--output", metavar="OUT.json", help="write here instead of stdout")
+
+
+def _run_trace(args: argparse.Namespace) -> int:
+    """The object document of a mask (``solver.trace``): pixel units, y up (``--y-down``: the image's rows)."""
+    import solver
+    from solver.trace import trace_mask
+
+    try:
+        doc = trace_mask(
+            args.mask, args.tolerance, finger_radius=args.finger_radius, threshold=args.threshold, y_down=args.y_down
+        )
+    except FileNotFoundError as exc:
+        raise CommandError(f"cannot read {args.mask}: {exc.strerror or exc}") from None
+    except solver.MissingDependencyError as exc:
+        print(f"caging trace: error: {exc}", file=sys.stderr)
+        return EXIT_MISSING_EXTRA
+    except solver.CagingError as exc:
+        raise CommandError(f"{args.mask}: {exc}") from None
+    _write(doc, args.output)
     return 0
 
 
@@ -527,6 +592,7 @@ COMMANDS: list[Command] = [
     Command("worker", "run job workers (scale-out mode: as many as needed)", _add_worker, _run_worker),
     Command("render", "draw an object's cages (and a caging region): SVG, or a mesh's glTF scene", _add_render,
             _run_render),
+    Command("trace", "turn a binary mask image into an object (JSON) with its holes", _add_trace, _run_trace),
 ]
 
 

@@ -140,4 +140,12 @@ def trace_mask(
             "use a smaller tolerance",
             _FMT,
         )
+    parts = list(getattr(outline, "geoms", [outline]))  # GEOS gives a Polygon for a single component
+    a, b = shapely.STRtree(parts).query(parts, predicate="intersects")
+    touching = [(int(i), int(j)) for i, j in zip(a, b, strict=True) if i < j]
+    if touching:
+        i, j = touching[0]
+        raise InvalidFormatError(
+            f"polygons {i} and {j} touch after the simplification by {tolerance} px: use a smaller tolerance", _FMT
+        )
     return from_shapely(outline, finger_radius)

@@ -136,3 +136,22 @@ def test_bad_masks_are_named(image: Any, tolerance: float, match: str) -> None:
     with pytest.raises(solver.InvalidFormatError, match=match) as info:
         trace_mask(image, tolerance)
     assert info.value.format == "mask"
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_random_sparse_masks_trace_to_valid_objects(seed: int) -> None:
+    """Speckle masks (many blobs, diagonal contacts, pixel-wide necks): every traced outline is an object that
+    ``make_object`` accepts, within the stated distance of the pixels."""
+    rng = np.random.default_rng(seed)
+    traced = 0
+    for _ in range(10):
+        mask = rng.random((16, 16)) < 0.12
+        if not mask.any():
+            continue
+        for tolerance in (0.0, 1.0, 3.0):
+            doc = trace_mask(mask, tolerance)
+            check_outline(doc, mask, tolerance)
+            if "holes" not in doc:
+                solver.make_object(doc["polygons"], 0.0)
+                traced += 1
+    assert traced >= 10
