@@ -52,6 +52,11 @@ __all__ = [
     "MissingDependencyError",
     "UnsupportedError",
     "TetrahedralizationError",
+    # other formats (solver.formats) and binary masks (solver.trace, the [trace] extra), loaded on first use
+    "from_geojson",
+    "from_wkt",
+    "from_shapely",
+    "trace_mask",
     # 3D meshes (loaded on first use: `import solver` does not import trimesh, tetgen or the 3D kernels)
     "Mesh",
     "make_mesh",
@@ -71,6 +76,10 @@ __all__ = [
 ]
 
 _LAZY = {
+    "from_geojson": "solver.formats",
+    "from_wkt": "solver.formats",
+    "from_shapely": "solver.formats",
+    "trace_mask": "solver.trace",
     "Mesh": "solver.mesh",
     "make_mesh": "solver.mesh",
     "load_mesh": "solver.mesh",
