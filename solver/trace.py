@@ -40,7 +40,7 @@ def read_mask(image: Any, threshold: int = 128) -> np.ndarray:
     if isinstance(image, str | os.PathLike | bytes | bytearray):
         try:
             from PIL import Image, UnidentifiedImageError
-        except ImportError:  # pragma: no cover - exercised only without the extra
+        except ImportError:
             raise MissingDependencyError("pillow", "trace", "reading mask images") from None
         import io
 
@@ -66,7 +66,7 @@ def _rings(mask: np.ndarray, y_down: bool) -> list[np.ndarray]:
     """The closed contours of ``mask`` at level 0.5, as (n, 2) arrays of (x, y) in pixel units (open)."""
     try:
         from skimage.measure import find_contours
-    except ImportError:  # pragma: no cover - exercised only without the extra
+    except ImportError:
         raise MissingDependencyError("scikit-image", "trace", "tracing masks") from None
     padded = np.pad(mask.astype(np.float64), 1)
     rings = []

@@ -155,3 +155,21 @@ def test_random_sparse_masks_trace_to_valid_objects(seed: int) -> None:
                 solver.make_object(doc["polygons"], 0.0)
                 traced += 1
     assert traced >= 10
+
+
+def test_without_the_extra_the_error_names_it(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import sys
+
+    from service.cli import EXIT_MISSING_EXTRA, main
+
+    monkeypatch.setitem(sys.modules, "skimage.measure", None)  # an import of it raises ImportError
+    with pytest.raises(solver.MissingDependencyError, match=r"scikit-image.*\[trace\]") as info:
+        trace_mask(washer(), 1.0)
+    assert info.value.extra == "trace"
+    monkeypatch.setitem(sys.modules, "PIL", None)
+    with pytest.raises(solver.MissingDependencyError, match=r"pillow.*\[trace\]"):
+        read_mask(b"\x89PNG")
+    assert main(["trace", "mask.png"]) == EXIT_MISSING_EXTRA
+    assert "[trace]" in capsys.readouterr().err
