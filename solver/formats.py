@@ -180,6 +180,8 @@ def from_geojson(geojson: dict[str, Any] | str | bytes, finger_radius: float | N
             geojson = json.loads(geojson, parse_constant=_refuse_constant)
         except (ValueError, UnicodeDecodeError) as exc:
             raise InvalidFormatError(f"not valid JSON: {exc}", fmt) from None
+        except RecursionError:
+            raise InvalidFormatError("not valid GeoJSON: arrays or objects nested too deeply", fmt) from None
     if not isinstance(geojson, dict):
         raise InvalidFormatError("a GeoJSON object is a JSON object with a type", fmt)
     polygons: list[list[Ring]] = []

@@ -137,6 +137,7 @@ def _fails(call: Any, match: str, **where: Any) -> None:
         ("{not json", "not valid JSON", {}),
         ('{"type": "Polygon", "coordinates": [[[0, 0], [1, NaN], [1, 1]]]}', "NaN is not a JSON number", {}),
         ({"type": "Polygon", "coordinates": []}, "the Polygon is empty", {}),
+        ('{"type": "Polygon", "coordinates": ' + "[" * 100_000, "nested too deeply", {}),
         ({"type": "MultiPolygon", "coordinates": [[]]}, "no exterior ring", {"polygon": 0}),
         ({"type": "FeatureCollection", "features": []}, "no features", {}),
         (

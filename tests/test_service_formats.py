@@ -10,12 +10,14 @@ import json
 from typing import Any
 
 import httpx
+import numpy as np
 import pytest
 import shapely
 from _service_server import CUPS, U_SHAPE, Server, star
 
 import solver
 from service.client import AsyncCagingClient, CagingAPIError, CagingClient
+from solver.trace import trace_mask
 
 LIMITS = {"CAGING_MAX_VERTICES": "400", "CAGING_MAX_OBJECT_BYTES": "65536"}
 RADIUS = 0.05
@@ -172,6 +174,10 @@ def test_the_sdk_uploads_shapely_geometries_and_geojson(server: Server) -> None:
         assert client.upload(shapely.Polygon(U_SHAPE[0])).object_id == client.upload(U_SHAPE).object_id
         with pytest.raises(CagingAPIError, match="conflicting finger radii"):
             client.upload({"polygons": CUPS, "finger_radius": 0.2}, RADIUS)
+        mask = np.zeros((12, 20), bool)
+        mask[2:9, 2:8] = mask[3:10, 11:18] = True
+        traced = trace_mask(mask, 0.5, finger_radius=0.5)  # a mask's object, uploaded as its document
+        assert client.upload(traced).object_id == client.upload(traced["polygons"], 0.5).object_id
 
     async def run() -> list[str]:
         async with AsyncCagingClient(server.url) as aclient:
