@@ -147,7 +147,7 @@ def _analyze(args: argparse.Namespace, *, maximal: bool, minimal: bool, obj: Any
     mesh (maximal cages only)."""
     import solver
 
-    obj = _load(args.object, args.finger_radius) if obj is None else obj
+    obj = _load(args.object, getattr(args, "finger_radius", None)) if obj is None else obj  # commands without it
     mesh = isinstance(obj, solver.Mesh)
     if mesh and args.method != "convex":
         raise CommandError(f"{args.object}: a mesh is analysed by convex cells only (--method convex)")
