@@ -3,6 +3,7 @@ object), refuses other extensions, and ``caging trace`` turns a mask image into 
 
 from __future__ import annotations
 
+import inspect
 import json
 from pathlib import Path
 from typing import Any
@@ -11,9 +12,11 @@ import numpy as np
 import pytest
 from _service_server import CUPS, U_SHAPE
 
+import solver
 from service.cli import main
 
 RADIUS = 0.05
+HOLES = "holes" in inspect.signature(solver.make_object).parameters
 
 
 def run(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:
@@ -117,3 +120,23 @@ def test_trace_writes_an_object_that_solve_reads(capsys: pytest.CaptureFixture[s
     assert code == 2 and "cannot read the image" in err
     code, _, err = run(capsys, "trace", str(tmp_path / "missing.png"))
     assert code == 2 and "missing.png" in err
+
+
+@pytest.mark.skipif(
+    not HOLES,
+    reason="make_object takes no holes yet (the holes branch)",
+)
+def test_a_washer_solves_alike_in_every_format_and_traced(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    outer, hole = [[0, 0], [10, 0], [10, 10], [0, 10]], [[3, 3], [3, 7], [7, 7], [7, 3]]
+    paths = {k: tmp_path / f"washer.{k}" for k in ("json", "geojson", "wkt")}
+    paths["json"].write_text(json.dumps({"polygons": [outer], "holes": [[hole]], "finger_radius": 0.0}))
+    paths["geojson"].write_text(json.dumps({"type": "Polygon", "coordinates": [closed(outer), closed(hole)]}))
+    paths["wkt"].write_text("POLYGON ((0 0, 10 0, 10 10, 0 10, 0 0), (3 3, 3 7, 7 7, 7 3, 3 3))")
+    outputs = {k: run(capsys, "solve", str(p)) for k, p in paths.items()}
+    assert {code for code, _, _ in outputs.values()} == {0} and len({out for _, out, _ in outputs.values()}) == 1
+    yy, xx = np.mgrid[0:40, 0:40]
+    r = np.hypot(xx + 0.5 - 20, yy + 0.5 - 20)
+    traced = tmp_path / "traced.json"
+    assert run(capsys, "trace", str(_png(tmp_path / "w.png", (r <= 15) & (r >= 6))), "-o", str(traced))[0] == 0
+    code, _, err = run(capsys, "solve", str(traced), "--no-pieces")
+    assert code == 0, err

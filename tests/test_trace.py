@@ -3,6 +3,7 @@ mask's pixel squares, with the mask's topology."""
 
 from __future__ import annotations
 
+import inspect
 import io
 import math
 from typing import Any
@@ -173,3 +174,14 @@ def test_without_the_extra_the_error_names_it(
         read_mask(b"\x89PNG")
     assert main(["trace", "mask.png"]) == EXIT_MISSING_EXTRA
     assert "[trace]" in capsys.readouterr().err
+
+
+@pytest.mark.skipif(
+    "holes" not in inspect.signature(solver.make_object).parameters,
+    reason="make_object takes no holes yet (the holes branch)",
+)
+@pytest.mark.parametrize("tolerance", [0.0, 1.0])
+def test_a_traced_washer_and_an_island_in_its_hole_are_a_valid_object(tolerance: float) -> None:
+    doc = trace_mask(washer() | disc(48, 48, 24, 24, 3), tolerance)
+    obj = solver.make_object(doc["polygons"], 0.0, holes=doc["holes"])  # type: ignore[call-arg]
+    assert len(obj.polygons) == 2
