@@ -183,5 +183,5 @@ def test_without_the_extra_the_error_names_it(
 @pytest.mark.parametrize("tolerance", [0.0, 1.0])
 def test_a_traced_washer_and_an_island_in_its_hole_are_a_valid_object(tolerance: float) -> None:
     doc = trace_mask(washer() | disc(48, 48, 24, 24, 3), tolerance)
-    obj = solver.make_object(doc["polygons"], 0.0, holes=doc["holes"])  # type: ignore[call-arg]
-    assert len(obj.polygons) == 2
+    assert sorted(len(h) for h in doc["holes"]) == [0, 1]
+    solver.make_object(doc["polygons"], 0.0, holes=doc["holes"])  # type: ignore[call-arg]  # valid: no error
