@@ -21,7 +21,7 @@ import numpy as np
 from . import artifact
 from .cages import CageTable
 from .errors import ArtifactError, InvalidConfigurationError, UnsupportedError
-from .geometry import DEFAULT_MAX_VERTICES, CagingObject, make_object
+from .geometry import DEFAULT_MAX_VERTICES, CagingObject, make_object, ring_topology
 from .models import SQUEEZE_METHODS, STRETCH_METHOD, CageModel, model_class
 from .predicates import EdgeGrid, build_edge_grid, strictly_inside
 
@@ -33,7 +33,7 @@ if TYPE_CHECKING:
 __all__ = ["Analysis", "QueryResult", "analyze", "FORMAT_VERSION", "METHODS"]
 
 #: Bump whenever artifacts or answers change: it is part of the service's content hash.
-FORMAT_VERSION = 3
+FORMAT_VERSION = 4
 
 #: The maximal-cage (squeeze) methods of :func:`analyze`, the default first (models in :mod:`solver.models`).
 METHODS = SQUEEZE_METHODS
@@ -53,6 +53,9 @@ class QueryResult:
     d_minus: np.ndarray
     stretch_caged: np.ndarray
     minimal_cage_id: np.ndarray
+    #: A finger in a hole (or on its boundary), the other not in collision: caged by both problems with
+    #: null d values and cage ids; the object cannot escape whatever the other finger does.
+    trapped: np.ndarray
 
     def __len__(self) -> int:
         return int(self.separation.shape[0])
@@ -83,9 +86,13 @@ class Analysis:
         squeeze: CageModel | None,
         stretch: CageModel | None,
         timings: dict[str, float] | None = None,
+        material: EdgeGrid | None = None,
     ) -> None:
         self.object = obj
         self.grid = grid
+        #: The edge grid of the object with its holes (None without holes): the collision test; ``grid`` is
+        #: that of the filled object, which the caging models read.
+        self.material = material if material is not None or not obj.n_holes else material_grid(obj)
         self.method = method
         self.squeeze = squeeze
         self.stretch = stretch
@@ -128,12 +135,33 @@ class Analysis:
             raise ValueError("exact squeeze regions need the convex method with maximal cages analysed")
         return self.squeeze.squeeze_cells_for(u)  # type: ignore[attr-defined]
 
+    @property
+    def n_holes(self) -> int:
+        return self.object.n_holes
+
+    def locate(self, points: Any) -> tuple[np.ndarray, np.ndarray]:
+        """Per point (N, 2): is it strictly inside the material (a finger there is in collision), and is it in
+        a hole, its boundary included (a finger there is trapped)?"""
+        P = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 2)
+        filled = strictly_inside(self.grid, P)
+        if self.material is None:
+            return filled, np.zeros(len(P), dtype=bool)
+        material = strictly_inside(self.material, P)
+        return material, filled & ~material
+
     def query(self, u: Any, v: Any = None) -> QueryResult:
-        """Answer configurations: ``query(U, V)`` with (N, 2) arrays, or ``query(C)`` with C of shape (N, 2, 2)."""
+        """Answer configurations: ``query(U, V)`` with (N, 2) arrays, or ``query(C)`` with C of shape (N, 2, 2).
+
+        A configuration with a finger in a hole (and none in collision) is ``trapped``: caged by both problems,
+        d values and cage ids null. With both fingers outside the holes the answers are those of the object
+        with its holes filled (``self.grid``), which the fingers cannot enter."""
         U, V = _configurations(u, v)
         w = np.hypot(U[:, 0] - V[:, 0], U[:, 1] - V[:, 1])
-        hit = strictly_inside(self.grid, U) | strictly_inside(self.grid, V)
-        free = np.flatnonzero(~hit)
+        cu, hu = self.locate(U)
+        cv, hv = self.locate(V)
+        hit = cu | cv
+        trapped = ~hit & (hu | hv)
+        free = np.flatnonzero(~hit & ~trapped)
         Uf, Vf = U[free], V[free]
         n = len(U)
         d_plus = np.full(n, np.nan)
@@ -145,7 +173,9 @@ class Analysis:
         if self.stretch is not None and len(free):
             d_minus[free], min_id[free] = self.stretch.query(self.grid, Uf, Vf)
         # caged exactly when a cage holds the configuration (the models answer d = w where the id is -1)
-        return QueryResult(w, hit, d_plus, max_id >= 0, max_id, d_minus, min_id >= 0, min_id)
+        return QueryResult(
+            w, hit, d_plus, (max_id >= 0) | trapped, max_id, d_minus, (min_id >= 0) | trapped, min_id, trapped
+        )
 
     def check_paths(self, paths: Any, offsets: Any = None) -> PathCheckResult:
         """Exact verdicts for motions: does each path of waypoints keep the object caged the whole way?
@@ -176,6 +206,12 @@ class Analysis:
         obj = self.object
         arrays = {"obj_vertices": obj.vertices, "obj_offsets": obj.offsets}
         arrays.update({f"grid_{k}": v for k, v in self.grid.arrays().items()})
+        if self.material is not None:
+            rings = obj.hole_rings()
+            arrays["obj_hole_vertices"] = np.concatenate(rings)
+            arrays["obj_hole_offsets"] = np.cumsum([0] + [len(r) for r in rings]).astype(np.int64)
+            arrays["obj_hole_polygon"] = np.repeat(np.arange(obj.n_polygons), [len(h) for h in obj.holes])
+            arrays.update({f"material_{k}": v for k, v in self.material.arrays().items()})
         if self.squeeze is not None:
             arrays.update(self.squeeze.arrays())
         if self.stretch is not None:
@@ -200,11 +236,25 @@ class Analysis:
             raise ArtifactError(f"artifact has unknown method {meta.get('method')!r}")
         off = a["obj_offsets"]
         verts = a["obj_vertices"]
-        obj = CagingObject(tuple(verts[off[i] : off[i + 1]] for i in range(len(off) - 1)), meta["finger_radius"])
+        polygons = tuple(verts[off[i] : off[i + 1]] for i in range(len(off) - 1))
+        holes: list[list[np.ndarray]] = [[] for _ in polygons]
+        material = None
+        if "obj_hole_vertices" in a:
+            hoff, hverts = a["obj_hole_offsets"], a["obj_hole_vertices"]
+            for k, i in enumerate(a["obj_hole_polygon"].tolist()):
+                holes[i].append(hverts[hoff[k] : hoff[k + 1]])
+            material = EdgeGrid.from_arrays({k[9:]: v for k, v in a.items() if k.startswith("material_")})
+        obj = CagingObject(polygons, meta["finger_radius"], tuple(tuple(h) for h in holes))
         grid = EdgeGrid.from_arrays({k[5:]: v for k, v in a.items() if k.startswith("grid_")})
         squeeze = model_class(meta["method"]).from_arrays(a) if meta["maximal"] else None
         stretch = model_class(STRETCH_METHOD).from_arrays(a) if meta["minimal"] else None
-        return cls(obj, grid, meta["method"], squeeze, stretch, meta.get("timings"))
+        return cls(obj, grid, meta["method"], squeeze, stretch, meta.get("timings"), material)
+
+
+def material_grid(obj: CagingObject) -> EdgeGrid:
+    """The edge grid of an object with holes over its outer and hole rings: strictly inside is the material."""
+    vertices, nxt, prv, _, _ = ring_topology([*obj.polygons, *obj.hole_rings()])
+    return build_edge_grid(vertices, nxt, prv, obj.tol, region=obj.shapely())
 
 
 def _configurations(u: Any, v: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -249,6 +299,7 @@ def analyze(
     polygons: Any,
     finger_radius: float = 0.0,
     *,
+    holes: Any = None,
     method: str = "convex",
     maximal: bool = True,
     minimal: bool | None = None,
@@ -260,7 +311,8 @@ def analyze(
 
     ``method`` chooses the squeeze algorithm: ``"convex"`` (convex-cell pairs, Ch. VII, the default) or
     ``"edges"`` (edge pairs, Ch. IV–V); both give the same d⁺. ``progress(fraction, stage)`` is called as
-    the work proceeds. ``max_vertices`` defaults to :data:`solver.DEFAULT_MAX_VERTICES`.
+    the work proceeds. ``max_vertices`` defaults to :data:`solver.DEFAULT_MAX_VERTICES`. ``holes``: per
+    polygon a list of hole rings (see :func:`solver.make_object`); the cages are those of the filled object.
 
     A 3D object — a :class:`solver.Mesh`, ``{"mesh": {"vertices", "faces"}, "finger_radius"}`` or the path of
     an STL, OBJ, PLY, glTF/GLB file — is analysed by :func:`solver.analyze_mesh` (convex cells) and gives a
@@ -272,6 +324,8 @@ def analyze(
         from .analysis3d import analyze_mesh
         from .mesh import DEFAULT_MAX_FACES, DEFAULT_MAX_MESH_VERTICES
 
+        if holes is not None:
+            raise UnsupportedError("holes are given with polygons; a mesh's cavities are part of its faces")
         if method != "convex":
             raise UnsupportedError(f"meshes are analysed by convex cells only (method 'convex'), not {method!r}")
         return analyze_mesh(
@@ -285,7 +339,7 @@ def analyze(
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     limit = DEFAULT_MAX_VERTICES if max_vertices is None else max_vertices
-    obj = make_object(polygons, finger_radius, max_vertices=limit)
+    obj = make_object(polygons, finger_radius, holes=holes, max_vertices=limit)
     grid = build_edge_grid(obj.vertices, obj.nxt, obj.prv, obj.tol)
     timings["prepare"] = time.perf_counter() - t0
 

@@ -100,7 +100,7 @@ class MeshAnalysis:
         return QueryResult(
             separation=w, in_collision=coll, d_plus=d, squeeze_caged=ids >= 0, maximal_cage_id=ids,
             d_minus=np.full(n, np.nan), stretch_caged=np.zeros(n, dtype=bool),
-            minimal_cage_id=np.full(n, -1, dtype=np.int64),
+            minimal_cage_id=np.full(n, -1, dtype=np.int64), trapped=np.zeros(n, dtype=bool),
         )  # fmt: skip
 
     def squeeze_cells_for(self, u: Any) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:

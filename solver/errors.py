@@ -21,25 +21,29 @@ class CagingError(Exception):
 
 
 class InvalidObjectError(CagingError, ValueError):
-    """The object is not k >= 1 disjoint simple polygons without holes.
+    """The object is not k >= 1 disjoint simple polygons, each with disjoint simple holes strictly inside it.
 
-    ``polygon`` and ``vertex`` are indices into the input as given (before normalization), or None when the
-    problem is not tied to one polygon or vertex.
+    ``polygon``, ``hole`` and ``vertex`` are indices into the input as given (before normalization): the
+    polygon, the hole of that polygon (``vertex`` is then a vertex of the hole's ring), or None when the
+    problem is not tied to one of them.
     """
 
-    def __init__(self, reason: str, polygon: int | None = None, vertex: int | None = None) -> None:
+    def __init__(
+        self, reason: str, polygon: int | None = None, vertex: int | None = None, *, hole: int | None = None
+    ) -> None:
         self.reason = reason
         self.polygon = polygon
+        self.hole = hole
         self.vertex = vertex
-        where = []
-        if polygon is not None:
-            where.append(f"polygon {polygon}")
-        if vertex is not None:
-            where.append(f"vertex {vertex}")
+        where = [f"{k} {v}" for k, v in (("polygon", polygon), ("hole", hole), ("vertex", vertex)) if v is not None]
         super().__init__(f"{', '.join(where)}: {reason}" if where else reason)
 
     def to_dict(self) -> dict[str, object]:
-        return {"reason": self.reason, "polygon": self.polygon, "vertex": self.vertex, "message": str(self)}
+        d: dict[str, object] = {"reason": self.reason, "polygon": self.polygon, "vertex": self.vertex}
+        if self.hole is not None:
+            d["hole"] = self.hole
+        d["message"] = str(self)
+        return d
 
 
 class LimitExceededError(InvalidObjectError):

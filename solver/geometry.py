@@ -1,8 +1,14 @@
-"""The object model: k >= 1 disjoint simple polygons, validated and normalized.
+"""The object model: k >= 1 disjoint simple polygons, possibly with holes, validated and normalized.
 
 Every algorithm in the solver works on a :class:`CagingObject`: the vertices of all polygons concatenated
 polygon by polygon, each polygon counter-clockwise (interior on the left of every edge), with repeated and
 collinear vertices removed. Edge ``i`` runs from vertex ``i`` to vertex ``nxt[i]``.
+
+Holes. A hole is a bounded component of the free space: a finger inside it (or on its boundary) is *trapped*,
+the object cannot escape whatever the other finger does. Fingers outside every hole can never reach one, so
+their answers are those of the object with its holes filled: ``polygons`` (and ``vertices``, ``nxt``, …) are
+the *filled* polygons, on which every caging algorithm runs unchanged, and ``holes`` (clockwise rings, the
+material on the left) only decide which fingers are trapped and which are in collision.
 """
 
 from __future__ import annotations
@@ -30,10 +36,13 @@ DEFAULT_ARC_TOLERANCE = 1e-3
 
 @dataclass(frozen=True, eq=False)
 class CagingObject:
-    """A validated planar object: CCW simple polygons, pairwise disjoint, no holes."""
+    """A validated planar object: CCW simple polygons, pairwise disjoint (the filled outlines), and per polygon
+    its holes as CW rings, pairwise disjoint and strictly inside it (``holes[i]``: the holes of polygon ``i``;
+    ``()`` when the object has none)."""
 
     polygons: tuple[np.ndarray, ...]
     finger_radius: float = 0.0
+    holes: tuple[tuple[np.ndarray, ...], ...] = ()
     vertices: np.ndarray = field(init=False, repr=False)
     nxt: np.ndarray = field(init=False, repr=False)
     prv: np.ndarray = field(init=False, repr=False)
@@ -41,15 +50,13 @@ class CagingObject:
     offsets: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        sizes = np.array([len(p) for p in self.polygons], dtype=np.int64)
-        offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
-        vertices = np.ascontiguousarray(np.concatenate(self.polygons, axis=0), dtype=np.float64)
-        idx = np.arange(len(vertices), dtype=np.int64)
-        polygon_of = np.repeat(np.arange(len(sizes), dtype=np.int64), sizes)
-        start = offsets[polygon_of]
-        size = sizes[polygon_of]
-        nxt = start + (idx - start + 1) % size
-        prv = start + (idx - start - 1) % size
+        holes = tuple(tuple(h) for h in self.holes)
+        if not any(holes):
+            holes = tuple(() for _ in self.polygons)
+        if len(holes) != len(self.polygons):
+            raise InvalidObjectError(f"holes has {len(holes)} entries for {len(self.polygons)} polygons")
+        object.__setattr__(self, "holes", holes)
+        vertices, nxt, prv, polygon_of, offsets = ring_topology(self.polygons)
         for name, value in (
             ("vertices", vertices),
             ("nxt", nxt),
@@ -67,6 +74,14 @@ class CagingObject:
     @property
     def n_polygons(self) -> int:
         return len(self.polygons)
+
+    @property
+    def n_holes(self) -> int:
+        return sum(len(h) for h in self.holes)
+
+    def hole_rings(self) -> list[np.ndarray]:
+        """Every hole's ring (CW), polygon by polygon."""
+        return [ring for rings in self.holes for ring in rings]
 
     @property
     def bounds(self) -> tuple[float, float, float, float]:
@@ -90,42 +105,79 @@ class CagingObject:
 
         Two inputs that differ only in orientation, start vertex or polygon order have the same form.
         """
-        out = []
-        for p in self.polygons:
-            k = min(range(len(p)), key=lambda i: (p[i, 0], p[i, 1]))
-            q = np.roll(p, -k, axis=0)
-            out.append([[float(x), float(y)] for x, y in q])
-        out.sort()
-        return out
+        return [p for p, _ in self._canonical()]
+
+    def canonical_holes(self) -> list[list[list[list[float]]]]:
+        """The holes in the order of :meth:`canonical_polygons`: per polygon its rings, each CCW from its least
+        vertex, sorted (empty lists for an object without holes)."""
+        return [h for _, h in self._canonical()]
+
+    def _canonical(self) -> list[tuple[list[list[float]], list[list[list[float]]]]]:
+        pairs = [(_canonical_ring(p), sorted(_canonical_ring(r[::-1]) for r in rings))
+                 for p, rings in zip(self.polygons, self.holes, strict=True)]  # fmt: skip
+        pairs.sort(key=lambda pair: pair[0])
+        return pairs
 
     def shapely(self) -> MultiPolygon:
+        """The object as shapely geometry, with its holes."""
+        return MultiPolygon([Polygon(p, list(h)) for p, h in zip(self.polygons, self.holes, strict=True)])
+
+    def filled(self) -> MultiPolygon:
+        """The object with its holes filled (what the caging algorithms see)."""
         return MultiPolygon([Polygon(p) for p in self.polygons])
+
+
+def ring_topology(rings: Sequence[np.ndarray]) -> tuple[np.ndarray, ...]:
+    """Rings concatenated: (vertices, nxt, prv, ring_of, offsets), edge ``i`` from vertex ``i`` to ``nxt[i]``."""
+    sizes = np.array([len(p) for p in rings], dtype=np.int64)
+    offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+    vertices = np.ascontiguousarray(np.concatenate(rings, axis=0), dtype=np.float64)
+    idx = np.arange(len(vertices), dtype=np.int64)
+    ring_of = np.repeat(np.arange(len(sizes), dtype=np.int64), sizes)
+    start = offsets[ring_of]
+    size = sizes[ring_of]
+    nxt = start + (idx - start + 1) % size
+    prv = start + (idx - start - 1) % size
+    return vertices, nxt, prv, ring_of, offsets
+
+
+def _canonical_ring(p: np.ndarray) -> list[list[float]]:
+    k = min(range(len(p)), key=lambda i: (p[i, 0], p[i, 1]))
+    return [[float(x), float(y)] for x, y in np.roll(p, -k, axis=0)]
 
 
 def make_object(
     polygons: Any,
     finger_radius: float = 0.0,
     *,
+    holes: Any = None,
     max_vertices: int = DEFAULT_MAX_VERTICES,
     arc_tolerance: float = DEFAULT_ARC_TOLERANCE,
 ) -> CagingObject:
     """Validate and normalize ``polygons`` (a sequence of vertex lists) into a :class:`CagingObject`.
 
-    With ``finger_radius > 0`` the object is grown by the radius (disc fingers become points, thesis I.3);
-    components that merge are merged, and a hole closed by the growth is an error.
+    ``holes``, optional, is parallel to ``polygons``: per polygon a list of rings (vertex lists, not closed,
+    either orientation), each a simple ring strictly inside its polygon, the rings of a polygon pairwise
+    disjoint. No polygon may lie inside a hole (an island would be a second boundary of the free space in the
+    hole; refused rather than half supported).
+
+    With ``finger_radius > 0`` the object is grown by the radius (disc fingers become points, thesis I.3):
+    components that merge are merged, holes shrink by the radius, a hole too small for the disc finger
+    vanishes (is filled), and a region enclosed by merged components becomes a hole.
 
     Raises
     ------
     InvalidObjectError
-        naming the polygon and vertex (input indices) and what is wrong.
+        naming the polygon, the hole and the vertex (input indices) and what is wrong.
     LimitExceededError
-        when the object has more than ``max_vertices`` vertices.
+        when the object has more than ``max_vertices`` vertices (holes included).
     """
     if isinstance(polygons, CagingObject):
         if finger_radius:
             return make_object(
                 [p.tolist() for p in polygons.polygons],
                 finger_radius,
+                holes=[[r.tolist() for r in rings] for rings in polygons.holes],
                 max_vertices=max_vertices,
                 arc_tolerance=arc_tolerance,
             )
@@ -137,16 +189,16 @@ def make_object(
     if not math.isfinite(radius) or radius < 0:
         raise InvalidObjectError(f"finger_radius must be finite and >= 0, got {finger_radius!r}")
     raw = _parse(polygons, max_vertices)
+    raw_holes = _parse_holes(holes, len(raw), sum(len(p) for p in raw), max_vertices)
     scale = _scale(raw)
     polys = [_normalize(p, i, scale) for i, p in enumerate(raw)]
     _check_simple(polys)
-    _check_disjoint(polys)
+    rings = [[_hole_ring(r, i, h, scale) for h, r in enumerate(rs)] for i, rs in enumerate(raw_holes)]
+    _check_holes(polys, rings)
+    _check_disjoint(polys, rings)
     if radius > 0:
-        polys = _grow(polys, radius, arc_tolerance, scale)
-        total = sum(len(p[0]) for p in polys)
-        if total > max_vertices:
-            raise LimitExceededError("vertices after growing by the finger radius", total, max_vertices)
-    return CagingObject(tuple(p for p, _ in polys), radius)
+        return _grow(polys, rings, radius, arc_tolerance, scale, max_vertices)
+    return CagingObject(tuple(p for p, _ in polys), radius, tuple(tuple(r[::-1].copy() for r, _ in rs) for rs in rings))
 
 
 # --- parsing -------------------------------------------------------------------------------------------
@@ -167,20 +219,55 @@ def _parse(polygons: Any, max_vertices: int) -> list[np.ndarray]:
         total += len(poly)
         if total > max_vertices:
             raise LimitExceededError("vertices", sum(len(p) for p in polygons), max_vertices)
-        rows = []
-        for j, pt in enumerate(poly):
-            if isinstance(pt, str | bytes) or not isinstance(pt, Sequence | np.ndarray) or len(pt) != 2:
-                raise InvalidObjectError("a vertex must be a pair [x, y]", polygon=i, vertex=j)
-            try:
-                x, y = float(pt[0]), float(pt[1])
-            except (TypeError, ValueError):
-                raise InvalidObjectError("vertex coordinates must be numbers", polygon=i, vertex=j) from None
-            if not (math.isfinite(x) and math.isfinite(y)):
-                raise InvalidObjectError("vertex coordinates must be finite (no NaN or inf)", i, j)
-            rows.append((x, y))
-        if len(rows) < 3:
-            raise InvalidObjectError(f"a polygon needs at least 3 vertices, got {len(rows)}", polygon=i)
-        out.append(np.array(rows, dtype=np.float64))
+        out.append(_parse_ring(poly, i, None))
+    return out
+
+
+def _parse_ring(poly: Any, i: int, hole: int | None) -> np.ndarray:
+    """One ring's vertices as an (n, 2) float array; errors name polygon ``i``, ``hole`` and the vertex."""
+    rows = []
+    for j, pt in enumerate(poly):
+        if isinstance(pt, str | bytes) or not isinstance(pt, Sequence | np.ndarray) or len(pt) != 2:
+            raise InvalidObjectError("a vertex must be a pair [x, y]", polygon=i, vertex=j, hole=hole)
+        try:
+            x, y = float(pt[0]), float(pt[1])
+        except (TypeError, ValueError):
+            raise InvalidObjectError("vertex coordinates must be numbers", i, j, hole=hole) from None
+        if not (math.isfinite(x) and math.isfinite(y)):
+            raise InvalidObjectError("vertex coordinates must be finite (no NaN or inf)", i, j, hole=hole)
+        rows.append((x, y))
+    if len(rows) < 3:
+        what = "a polygon" if hole is None else "a hole"
+        raise InvalidObjectError(f"{what} needs at least 3 vertices, got {len(rows)}", polygon=i, hole=hole)
+    return np.array(rows, dtype=np.float64)
+
+
+def _parse_holes(holes: Any, n_polygons: int, used: int, max_vertices: int) -> list[list[np.ndarray]]:
+    """``holes`` (None, or one list of rings per polygon) as arrays; counts toward the vertex limit."""
+    if holes is None:
+        return [[] for _ in range(n_polygons)]
+    if isinstance(holes, np.ndarray):
+        holes = list(holes)
+    if not isinstance(holes, Sequence) or isinstance(holes, str | bytes) or len(holes) != n_polygons:
+        n = len(holes) if isinstance(holes, Sequence) and not isinstance(holes, str | bytes) else None
+        got = f", got {n} entries for {n_polygons} polygons" if n is not None else ""
+        raise InvalidObjectError(f"holes must be a list with one entry (a list of rings) per polygon{got}")
+    out = []
+    total = used
+    for i, rings in enumerate(holes):
+        if rings is None:
+            rings = []
+        if isinstance(rings, str | bytes) or not isinstance(rings, Sequence | np.ndarray):
+            raise InvalidObjectError("the holes of a polygon must be a list of rings", polygon=i)
+        parsed = []
+        for h, ring in enumerate(rings):
+            if isinstance(ring, str | bytes) or not isinstance(ring, Sequence | np.ndarray):
+                raise InvalidObjectError("a hole must be a list of [x, y] vertices", polygon=i, hole=h)
+            total += len(ring)
+            if total > max_vertices:
+                raise LimitExceededError("vertices", total, max_vertices)
+            parsed.append(_parse_ring(ring, i, h))
+        out.append(parsed)
     return out
 
 
@@ -260,7 +347,53 @@ def _check_simple(polys: list[tuple[np.ndarray, np.ndarray]]) -> None:
         )
 
 
-def _check_disjoint(polys: list[tuple[np.ndarray, np.ndarray]]) -> None:
+def _hole_ring(r: np.ndarray, polygon: int, hole: int, scale: float) -> tuple[np.ndarray, np.ndarray]:
+    """A hole's ring normalized like a polygon (CCW here; stored CW), errors naming the polygon and the hole."""
+    try:
+        ring = _normalize(r, polygon, scale)
+        _check_simple([ring])
+    except InvalidObjectError as exc:
+        raise InvalidObjectError(exc.reason, polygon, exc.vertex, hole=hole) from None
+    return ring
+
+
+def _check_holes(polys: list[tuple[np.ndarray, np.ndarray]], rings: list[list[tuple[np.ndarray, np.ndarray]]]) -> None:
+    """Each hole strictly inside its polygon (not touching its boundary), the holes of a polygon disjoint."""
+    for i, ((p, _), rs) in enumerate(zip(polys, rings, strict=True)):
+        if not rs:
+            continue
+        outer = Polygon(p)
+        shapely.prepare(outer)
+        geoms = [Polygon(r) for r, _ in rs]
+        for h, (r, ids) in enumerate(rs):
+            if outer.contains_properly(geoms[h]):
+                continue
+            out = np.flatnonzero(~shapely.contains_xy(outer, r[:, 0], r[:, 1]))
+            if out.size:
+                j = int(out[0])
+                where = "on the polygon's boundary" if outer.boundary.distance(shapely.Point(r[j])) == 0 else "outside"
+                raise InvalidObjectError(
+                    f"a hole must lie strictly inside its polygon: this vertex is {where}", i, int(ids[j]), hole=h
+                )
+            raise InvalidObjectError(
+                "a hole must lie strictly inside its polygon: its boundary crosses or touches the polygon's",
+                polygon=i,
+                hole=h,
+            )
+        tree = shapely.STRtree(geoms)
+        a, b = tree.query(geoms, predicate="intersects")
+        sel = a < b
+        if sel.any():
+            g, k = int(a[sel][0]), int(b[sel][0])
+            gi, gk = geoms[g], geoms[k]
+            kind = "contains" if gi.contains(gk) or gk.contains(gi) else (
+                "overlaps" if gi.intersection(gk).area > 0 else "touches")  # fmt: skip
+            raise InvalidObjectError(f"hole {g} {kind} hole {k}: the holes of a polygon must be disjoint", i, hole=g)
+
+
+def _check_disjoint(
+    polys: list[tuple[np.ndarray, np.ndarray]], rings: list[list[tuple[np.ndarray, np.ndarray]]] | None = None
+) -> None:
     if len(polys) < 2:
         return
     geoms = [Polygon(p) for p, _ in polys]
@@ -273,31 +406,59 @@ def _check_disjoint(polys: list[tuple[np.ndarray, np.ndarray]]) -> None:
     gi, gj = geoms[i], geoms[j]
     if gi.contains(gj) or gj.contains(gi):
         outer, inner = (i, j) if gi.contains(gj) else (j, i)
+        for h, (r, _) in enumerate(rings[outer] if rings else []):
+            if Polygon(r).intersects(geoms[inner]):
+                raise InvalidObjectError(
+                    f"polygon {inner} lies inside hole {h} of polygon {outer}: a component inside a hole (an "
+                    "island) is not supported",
+                    polygon=inner,
+                )
         raise InvalidObjectError(
-            f"polygon {inner} lies inside polygon {outer}: objects with holes are not supported", polygon=inner
+            f"polygon {inner} lies inside polygon {outer}: components must be disjoint (give a hole as a ring "
+            f"of polygon {outer} in `holes`)",
+            polygon=inner,
         )
     kind = "overlaps" if gi.intersection(gj).area > 0 else "touches"
     raise InvalidObjectError(f"polygon {i} {kind} polygon {j}: components must be disjoint", polygon=i)
 
 
 def _grow(
-    polys: list[tuple[np.ndarray, np.ndarray]], radius: float, arc_tolerance: float, scale: float
-) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Minkowski sum with a disc of ``radius``, arcs replaced by inscribed chords (sagitta <= tol * r)."""
+    polys: list[tuple[np.ndarray, np.ndarray]],
+    rings: list[list[tuple[np.ndarray, np.ndarray]]],
+    radius: float,
+    arc_tolerance: float,
+    scale: float,
+    max_vertices: int,
+) -> CagingObject:
+    """Minkowski sum with a disc of ``radius``, arcs replaced by inscribed chords (sagitta <= tol * r).
+
+    The grown object's holes are the bounded components of its free space: input holes shrunk by the radius
+    (those too small for the disc vanish) and regions enclosed by components that merged."""
     if not (0 < arc_tolerance < 1):
         raise InvalidObjectError("arc_tolerance must be in (0, 1)")
     quad_segs = max(1, math.ceil((math.pi / 4) / math.acos(1 - arc_tolerance)))
-    grown = shapely.union_all([Polygon(p).buffer(radius, quad_segs=quad_segs) for p, _ in polys])
+    solids = [Polygon(p, [r for r, _ in rs]) for (p, _), rs in zip(polys, rings, strict=True)]
+    grown = shapely.union_all([g.buffer(radius, quad_segs=quad_segs) for g in solids])
     parts = list(grown.geoms) if isinstance(grown, MultiPolygon) else [grown]
+    size = scale + 2 * radius
     out: list[tuple[np.ndarray, np.ndarray]] = []
+    out_rings: list[list[tuple[np.ndarray, np.ndarray]]] = []
     for part in parts:
-        if len(part.interiors):
-            raise InvalidObjectError(
-                f"growing the object by the finger radius {radius} encloses a hole: a region no disc finger "
-                "can reach is not supported"
-            )
-        coords = np.asarray(part.exterior.coords)[:-1]
-        out.append(_normalize(coords, len(out), scale + 2 * radius))
+        out.append(_normalize(np.asarray(part.exterior.coords)[:-1], len(out), size))
+        out_rings.append([_normalize(np.asarray(r.coords)[:-1], len(out) - 1, size) for r in part.interiors])
+    total = sum(len(p) for p, _ in out) + sum(len(r) for rs in out_rings for r, _ in rs)
+    if total > max_vertices:
+        raise LimitExceededError("vertices after growing by the finger radius", total, max_vertices)
     _check_simple(out)
-    _check_disjoint(out)
-    return out
+    for rs in out_rings:
+        _check_simple(rs)
+    try:
+        _check_disjoint(out, out_rings)
+    except InvalidObjectError as exc:
+        raise InvalidObjectError(
+            f"growing the object by the finger radius {radius} leaves a component inside a hole of another: "
+            "not supported"
+        ) from exc
+    return CagingObject(
+        tuple(p for p, _ in out), radius, tuple(tuple(r[::-1].copy() for r, _ in rs) for rs in out_rings)
+    )

@@ -217,8 +217,13 @@ class EdgeGrid:
 _REF_FRAC = 0.4142135623730951
 
 
-def build_edge_grid(vertices: np.ndarray, nxt: np.ndarray, prv: np.ndarray, tol: float, cells_per_edge=2.0):
-    """Bucket every edge into the grid cells it meets; classify each cell's reference point."""
+def build_edge_grid(
+    vertices: np.ndarray, nxt: np.ndarray, prv: np.ndarray, tol: float, cells_per_edge=2.0, region=None
+):
+    """Bucket every edge into the grid cells it meets; classify each cell's reference point.
+
+    ``region``: the shapely geometry the rings bound, when it is not the union of the rings' polygons (an
+    object with holes: outer rings and hole rings together)."""
     n = len(vertices)
     lo = vertices.min(axis=0)
     hi = vertices.max(axis=0)
@@ -241,7 +246,9 @@ def build_edge_grid(vertices: np.ndarray, nxt: np.ndarray, prv: np.ndarray, tol:
     ij = np.arange(nx * ny)
     rx = lo[0] + (ij % nx + _REF_FRAC) * h
     ry = lo[1] + (ij // nx + _REF_FRAC) * h
-    polys = _polygons_from(vertices, nxt)
+    polys = _polygons_from(vertices, nxt) if region is None else region
+    if region is not None:
+        shapely.prepare(polys)
     ref_inside = np.asarray(shapely.contains_xy(polys, rx, ry), dtype=np.bool_)
     return EdgeGrid(
         np.ascontiguousarray(vertices, dtype=np.float64), np.asarray(nxt, np.int64), np.asarray(prv, np.int64),

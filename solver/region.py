@@ -54,13 +54,15 @@ class RegionPiece:
     """One part of a caging region where a single cage and a single value hold.
 
     ``kind`` is ``"squeeze"`` (``value`` is d⁺, ``cage_id`` a maximal cage) or ``"stretch"`` (``value`` is d⁻,
-    ``cage_id`` a minimal cage). ``geometry`` is a shapely (Multi)Polygon in object coordinates.
+    ``cage_id`` a minimal cage). ``geometry`` is a shapely (Multi)Polygon in object coordinates. A ``trapped``
+    piece is caged because a finger is in a hole: no cage, ``cage_id`` -1 and ``value`` NaN.
     """
 
     kind: str
     cage_id: int
     value: float
     geometry: Polygon | MultiPolygon
+    trapped: bool = False
 
     @property
     def area(self) -> float:
@@ -83,8 +85,9 @@ class RegionPiece:
         cage_key = "maximal_cage_id" if self.kind == "squeeze" else "minimal_cage_id"
         return {
             "kind": self.kind,
-            cage_key: self.cage_id,
+            cage_key: None if self.cage_id < 0 else self.cage_id,
             key: _json_float(self.value),
+            "trapped": self.trapped,
             "area": self.area,
             "polygons": self.polygons(),
         }
@@ -115,6 +118,7 @@ class CagingRegion:
     d_minus: np.ndarray
     stretch_caged: np.ndarray
     minimal_cage_id: np.ndarray
+    trapped: np.ndarray
     squeeze: list[RegionPiece]
     stretch: list[RegionPiece]
     exact_squeeze: list[RegionPiece] | None
@@ -147,6 +151,7 @@ class CagingRegion:
                 "squeeze_caged": int(self.squeeze_caged.sum()),
                 "stretch_caged": int(self.stretch_caged.sum()),
                 "in_collision": int(self.in_collision.sum()),
+                "trapped": int(self.trapped.sum()),
             },
             "squeeze": [p.to_dict() for p in self.squeeze],
             "stretch": [p.to_dict() for p in self.stretch],
@@ -158,6 +163,7 @@ class CagingRegion:
                 "in_collision": self.in_collision.ravel().tolist(),
                 "squeeze_caged": self.squeeze_caged.ravel().tolist(),
                 "stretch_caged": self.stretch_caged.ravel().tolist(),
+                "trapped": self.trapped.ravel().tolist(),
                 "d_plus": [_json_float(x) for x in self.d_plus.ravel()],
                 "d_minus": [_json_float(x) for x in self.d_minus.ravel()],
                 "maximal_cage_id": [None if c < 0 else int(c) for c in self.maximal_cage_id.ravel()],
@@ -228,15 +234,16 @@ def caging_region(
         return a
 
     f = {name: field(name) for name in _FIELDS}
-    squeeze = _trace("squeeze", f["squeeze_caged"], f["maximal_cage_id"], f["d_plus"], box[0], box[1], cell)
-    stretch = _trace("stretch", f["stretch_caged"], f["minimal_cage_id"], f["d_minus"], box[0], box[1], cell)
+    t = f["trapped"]
+    squeeze = _trace("squeeze", f["squeeze_caged"], f["maximal_cage_id"], f["d_plus"], t, box[0], box[1], cell)
+    stretch = _trace("stretch", f["stretch_caged"], f["minimal_cage_id"], f["d_minus"], t, box[0], box[1], cell)
     exact_pieces: list[RegionPiece] | None = None
     tol: float | None = None
     if exact and analysis.method == "convex":
         tol = float(arc_tolerance) if arc_tolerance is not None else DEFAULT_ARC_TOLERANCE_REL * analysis.object.scale
         if not (math.isfinite(tol) and tol > 0):
             raise InvalidConfigurationError(f"arc_tolerance must be finite and > 0, got {arc_tolerance!r}")
-        exact_pieces = exact_squeeze_region(analysis, uu, tol, box)
+        exact_pieces = exact_squeeze_region(analysis, uu, tol, box, trapped=bool(q.trapped[n]))
     return CagingRegion(
         u=(float(uu[0]), float(uu[1])),
         bounds=box,
@@ -252,11 +259,22 @@ def caging_region(
 
 
 def exact_squeeze_region(
-    analysis: Analysis, u: np.ndarray, arc_tolerance: float, bounds: tuple[float, float, float, float]
+    analysis: Analysis,
+    u: np.ndarray,
+    arc_tolerance: float,
+    bounds: tuple[float, float, float, float],
+    *,
+    trapped: bool = False,
 ) -> list[RegionPiece]:
     """The exact squeeze region for the convex-partition method: ∪_B B ∩ disk(u, δ_AB) over the cells B
     paired with u's cell A (thesis VII.1), grouped by (cage, δ). Disks are inscribed polygons with sagitta at
-    most ``arc_tolerance``; a piece with δ = ∞ is clipped to ``bounds``."""
+    most ``arc_tolerance``; a piece with δ = ∞ is clipped to ``bounds``.
+
+    Holes: with u in a hole (``trapped``) every free v in ``bounds`` is caged (one trapped piece: the box less
+    the material); with u outside, the cells B are the filled object's and the holes form one trapped piece."""
+    box = shapely.box(*bounds)
+    if trapped:
+        return [RegionPiece("squeeze", -1, math.nan, _as_polygonal(box.difference(analysis.object.shapely())), True)]
     groups: dict[tuple[int, float], list[Polygon]] = {}
     pu = Point(float(u[0]), float(u[1]))
     for cell_polygon, delta, cage_id in analysis.squeeze_cells_for((float(u[0]), float(u[1]))):
@@ -273,10 +291,15 @@ def exact_squeeze_region(
         piece = cell.intersection(reach)
         if piece.area > 0:
             groups.setdefault((int(cage_id), delta), []).append(piece)
-    return [
+    pieces = [
         RegionPiece("squeeze", cid, d, _as_polygonal(shapely.union_all(parts)))
         for (cid, d), parts in sorted(groups.items())
     ]
+    if analysis.object.n_holes:
+        holes = shapely.union_all([Polygon(r) for r in analysis.object.hole_rings()]).intersection(box)
+        if holes.area > 0:
+            pieces.append(RegionPiece("squeeze", -1, math.nan, _as_polygonal(holes), True))
+    return pieces
 
 
 # --- helpers -------------------------------------------------------------------------------------------
@@ -290,21 +313,24 @@ def _trace(
     mask: np.ndarray,
     cage: np.ndarray,
     value: np.ndarray,
+    trapped: np.ndarray,
     x0: float,
     y0: float,
     cell: float,
 ) -> list[RegionPiece]:
-    """Polygons of the caged cells, one piece per (cage, value): the union of the cells' squares, built
-    from maximal horizontal runs of cells (exact on the raster; vertices on the raster's grid lines)."""
-    if not mask.any():
-        return []
-    ids = cage[mask]
-    vals = value[mask]
+    """Polygons of the caged cells, one piece per (cage, value) and one of the trapped cells: the union of the
+    cells' squares, built from maximal horizontal runs of cells (exact on the raster; vertices on the raster's
+    grid lines)."""
+    caged = mask & ~trapped
+    ids = cage[caged]
+    vals = value[caged]
     keys = sorted({(int(c), float(d)) for c, d in zip(ids.tolist(), vals.tolist(), strict=True)})
     out = []
     for cid, d in keys:
-        sel = mask & (cage == cid) & (value == d)
+        sel = caged & (cage == cid) & (value == d)
         out.append(RegionPiece(kind, cid, d, _cells_polygon(sel, x0, y0, cell)))
+    if trapped.any():
+        out.append(RegionPiece(kind, -1, math.nan, _cells_polygon(trapped, x0, y0, cell), True))
     return out
 
 

@@ -100,8 +100,10 @@ def render_svg(
     min_cages = list(analysis.minimal_cages) if minimal else []
     configs = _configs(queries)
     outcomes: list[str] = []
+    trapped: list[bool] = []
     if len(configs):
         q = analysis.query(configs)
+        trapped = q.trapped.tolist()
         outcomes = [
             query_outcome(bool(c), bool(s), bool(t))
             for c, s, t in zip(q.in_collision, q.squeeze_caged, q.stretch_caged, strict=True)
@@ -135,8 +137,10 @@ def render_svg(
         out.extend(_region(region))
 
     out.append('<g class="object" id="object">')
-    for i, poly in enumerate(obj.polygons):
-        out.append(f'<path class="polygon" id="polygon-{i}" data-polygon="{i}" d="{_ring_path(poly)}"/>')
+    for i, (poly, holes) in enumerate(zip(obj.polygons, obj.holes, strict=True)):
+        rings = _ring_path(poly) + "".join(_ring_path(h) for h in holes)
+        attrs = f' data-holes="{len(holes)}" fill-rule="evenodd"' if holes else ""
+        out.append(f'<path class="polygon" id="polygon-{i}" data-polygon="{i}"{attrs} d="{rings}"/>')
     out.append("</g>")
 
     r = _FINGER_PX / view.s
@@ -166,8 +170,9 @@ def render_svg(
     if len(configs):
         out.append('<g class="queries" id="queries">')
         for i, ((u, v), res) in enumerate(zip(configs, outcomes, strict=True)):
+            mark = ' data-trapped="true"' if trapped[i] else ""
             out.append(
-                f'<g class="query {res}" id="query-{i}" data-index="{i}" data-result="{res}">'
+                f'<g class="query {res}" id="query-{i}" data-index="{i}" data-result="{res}"{mark}>'
                 f"{_segment('grasp', u, v)}{_dot('finger', u, r)}{_dot('finger', v, r)}</g>"
             )
         out.append("</g>")
@@ -266,6 +271,12 @@ def _region(region: CagingRegion) -> list[str]:
         key = "d-plus" if kind == "squeeze" else "d-minus"
         sym = "d⁺" if kind == "squeeze" else "d⁻"
         for p in pieces:
+            if p.trapped:  # caged by a finger in a hole: no cage, no d value
+                out.append(
+                    f'<path class="region {kind}-region" data-trapped="true" fill-rule="evenodd" '
+                    f'd="{_geometry_path(p.geometry)}"><title>{kind}-caged: trapped (a finger in a hole)</title></path>'
+                )
+                continue
             out.append(
                 f'<path class="region {kind}-region" data-cage-id="{p.cage_id}" data-{key}="{_num(p.value)}" '
                 f'fill-rule="evenodd" d="{_geometry_path(p.geometry)}">'
@@ -280,7 +291,9 @@ def _legend_rows(
 ) -> list[tuple[str, str, str]]:
     """(colour key, mark, text) per legend entry: what the picture shows, with counts."""
     n_poly = len(analysis.object.polygons)
-    obj = f"object ({n_poly} polygon{'s' if n_poly != 1 else ''})"
+    n_holes = analysis.object.n_holes
+    holes = f", {n_holes} hole{'s' if n_holes != 1 else ''}" if n_holes else ""
+    obj = f"object ({n_poly} polygon{'s' if n_poly != 1 else ''}{holes})"
     if analysis.finger_radius:
         obj = f"object grown by finger radius {_fmt(analysis.finger_radius)}"
     rows = [

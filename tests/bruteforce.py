@@ -25,6 +25,11 @@ lie in one connected component of the product graph restricted to pairs with sep
 ``k = di**2 + dj**2``, so the sweep visits lattice displacement vectors in order of ``k`` and never sorts the
 pairs. Grid values are stored as those integer keys (``-1`` = never reached).
 
+Holes (``holes``: per polygon a list of rings): the free space then has bounded components. A finger in one
+can never get away from the object, whatever the other finger does: such a configuration is *trapped* (no
+d values). Which nodes lie in a bounded component is read off the grid graph itself: those not connected by
+free grid edges to the grid's frame.
+
 Grid values carry a bias of order ``h`` (fingers stay about ``h`` off the walls): compare against references
 with a tolerance such as ``max(2.5 h, 2 |fine - coarse|)`` (see :func:`brute_force_with_tolerance`).
 """
@@ -70,12 +75,17 @@ RAY_B_FREE = 4  # the node at the lexicographically smaller grid index (i, j); R
 _NEIGHBOURS = ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (-1, -1), (1, -1), (-1, 1))
 
 Polygons = Sequence[Sequence[Sequence[float]]]
+Holes = Sequence[Sequence[Sequence[Sequence[float]]]] | None
 
 
 # ----------------------------------------------------------------------------------------------- geometry
-def _object_geometry(polygons: Polygons) -> shapely.Geometry:
+def _object_geometry(polygons: Polygons, holes: Holes = None) -> shapely.Geometry:
     """The object as one shapely (multi)polygon; raises ValueError unless simple and pairwise disjoint."""
-    polys = [shapely.Polygon(np.asarray(p, dtype=float)) for p in polygons]
+    rings = holes if holes is not None else [[] for _ in polygons]
+    polys = [
+        shapely.Polygon(np.asarray(p, dtype=float), [np.asarray(r, dtype=float) for r in rs])
+        for p, rs in zip(polygons, rings, strict=True)
+    ]
     for p in polys:
         if not p.is_valid:
             raise ValueError(f"polygon is not simple: {shapely.is_valid_reason(p)}")
@@ -138,7 +148,7 @@ def _ray_free(geom: shapely.Geometry, u: np.ndarray, v: np.ndarray) -> np.ndarra
 class Grid:
     """Free grid nodes, grid edges and the storage layout of node pairs of one object (step 1)."""
 
-    polygons: list[np.ndarray]
+    polygons: list[np.ndarray]  # outer rings, then the hole rings (the edges of the object)
     h: float
     R: float
     margin: float
@@ -161,6 +171,7 @@ class Grid:
     j0: np.ndarray
     wj: np.ndarray
     vid: np.ndarray  # (nx, 2 ny - 1) block index of displacement (di, dj + ny - 1), -1 if not canonical
+    bounded: np.ndarray  # (N,) bool: the node is not connected to the grid's frame (it lies in a hole)
 
     @property
     def n_nodes(self) -> int:
@@ -181,9 +192,11 @@ class Grid:
         return self.vstart[t] + bi * self.wj[t] + (bj - self.j0[t])
 
 
-def build_grid(polygons: Polygons, R: float = 60.0, *, margin: float = 0.3, offset: float = FINE_OFFSET) -> Grid:
+def build_grid(
+    polygons: Polygons, R: float = 60.0, *, margin: float = 0.3, offset: float = FINE_OFFSET, holes: Holes = None
+) -> Grid:
     """Free nodes and 8-neighbour edges of the grid h = D/R over the bounding box grown by margin*D."""
-    geom = _object_geometry(polygons)
+    geom = _object_geometry(polygons, holes)
     shapely.prepare(geom)
     x0, y0, x1, y1 = geom.bounds
     D = float(np.hypot(x1 - x0, y1 - y0))
@@ -223,12 +236,26 @@ def build_grid(polygons: Polygons, R: float = 60.0, *, margin: float = 0.3, offs
     vid = np.full((nx, 2 * ny - 1), -1, dtype=np.int64)
     vid[vdx, vdy + ny - 1] = np.arange(len(vdx))
     return Grid(
-        polygons=[np.asarray(p, dtype=float) for p in polygons],
+        polygons=[np.asarray(p, dtype=float) for p in polygons]
+        + [np.asarray(r, dtype=float) for rs in (holes or []) for r in rs],
         h=h, R=float(R), margin=margin, offset=offset, D=D, origin=origin, nx=nx, ny=ny,
         nodes=xy, ij=ij.astype(np.int64), cell=cell, nbr=nbr,
         vdx=vdx, vdy=vdy, vkey=(vdx * vdx + vdy * vdy).astype(np.int64), vstart=vstart,
-        j0=np.maximum(0, -vdy), wj=wj, vid=vid,
+        j0=np.maximum(0, -vdy), wj=wj, vid=vid, bounded=_bounded(ij, nbr, nx, ny),
     )
+
+
+def _bounded(ij: np.ndarray, nbr: np.ndarray, nx: int, ny: int) -> np.ndarray:
+    """Nodes not connected by free grid edges to a node on the grid's frame: the nodes inside holes."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    src, k = np.nonzero(nbr >= 0)
+    n = len(ij)
+    graph = coo_matrix((np.ones(len(src)), (src, nbr[src, k])), shape=(n, n))
+    _, label = connected_components(graph, directed=False)
+    frame = (ij[:, 0] == 0) | (ij[:, 1] == 0) | (ij[:, 0] == nx - 1) | (ij[:, 1] == ny - 1)
+    return ~np.isin(label, np.unique(label[frame]))
 
 
 # ------------------------------------------------------------------------------------- visibility of pairs
@@ -449,6 +476,7 @@ class BruteForceResult:
 
     separation: np.ndarray
     valid: np.ndarray  # neither finger strictly inside the object
+    trapped: np.ndarray  # valid, and a finger snaps to a node in a hole (then d_plus and d_minus are NaN)
     segment_free: np.ndarray  # segment uv misses the interior
     rays_free: np.ndarray  # an outward ray of u or of v misses the interior
     d_plus: np.ndarray  # inf where the grid gives no value
@@ -480,11 +508,12 @@ class BruteForce:
         offset: float = FINE_OFFSET,
         plus: bool = True,
         minus: bool = True,
+        holes: Holes = None,
     ) -> None:
         self.timings: dict[str, float] = {}
         t0 = time.perf_counter()
-        self.geom = _object_geometry(polygons)
-        self.grid = build_grid(polygons, R, margin=margin, offset=offset)
+        self.geom = _object_geometry(polygons, holes)
+        self.grid = build_grid(polygons, R, margin=margin, offset=offset, holes=holes)
         t1 = time.perf_counter()
         flags = pair_flags(self.grid)
         t2 = time.perf_counter()
@@ -543,10 +572,7 @@ class BruteForce:
         u, v = c[:, 0], c[:, 1]
         M = len(c)
         w = np.linalg.norm(u - v, axis=1)
-        polys = [shapely.Polygon(p) for p in self.grid.polygons]
-        inside = np.zeros(M, dtype=bool)
-        for p in polys:
-            inside |= shapely.contains_xy(p, u[:, 0], u[:, 1]) | shapely.contains_xy(p, v[:, 0], v[:, 1])
+        inside = shapely.contains_xy(self.geom, u[:, 0], u[:, 1]) | shapely.contains_xy(self.geom, v[:, 0], v[:, 1])
         valid = ~inside
         seg_free = ~_blocks_interior(self.geom, u, v)
         rays_free = _ray_free(self.geom, u, v) | _ray_free(self.geom, v, u)
@@ -559,11 +585,13 @@ class BruteForce:
         dpg[ok], dmg[ok] = self.grid_values(snap[ok, 0], snap[ok, 1])
         d_plus = np.where(seg_free, w, np.maximum(w, dpg))
         d_minus = np.where(rays_free, w, np.minimum(w, dmg))
-        d_plus[~valid] = np.nan
-        d_minus[~valid] = np.nan
+        bounded = self.grid.bounded
+        trapped = valid & (((snap[:, 0] >= 0) & bounded[snap[:, 0]]) | ((snap[:, 1] >= 0) & bounded[snap[:, 1]]))
+        d_plus[~valid | trapped] = np.nan
+        d_minus[~valid | trapped] = np.nan
         timings = dict(self.timings, query=time.perf_counter() - t0)
         return BruteForceResult(
-            separation=w, valid=valid, segment_free=seg_free, rays_free=rays_free, d_plus=d_plus,
+            separation=w, valid=valid, trapped=trapped, segment_free=seg_free, rays_free=rays_free, d_plus=d_plus,
             d_minus=d_minus, d_plus_grid=dpg, d_minus_grid=dmg, snap=snap, h=self.grid.h, R=self.grid.R,
             n_nodes=self.grid.n_nodes, timings=timings,
         )
@@ -586,6 +614,7 @@ def brute_force_with_tolerance(
     margin: float = 0.3,
     plus: bool = True,
     minus: bool = True,
+    holes: Holes = None,
 ) -> tuple[BruteForceResult, BruteForceResult, np.ndarray, np.ndarray]:
     """Fine and coarse answers plus per-configuration tolerances (tol_plus, tol_minus).
 
@@ -594,9 +623,9 @@ def brute_force_with_tolerance(
     """
     if R_coarse is None:
         R_coarse = R * 67.0 / 90.0
-    fine = brute_force(polygons, configs, R, margin=margin, offset=FINE_OFFSET, plus=plus, minus=minus)
+    fine = brute_force(polygons, configs, R, margin=margin, offset=FINE_OFFSET, plus=plus, minus=minus, holes=holes)
     coarse = brute_force(polygons, configs, R_coarse, margin=margin, offset=COARSE_OFFSET, plus=plus,
-                         minus=minus)
+                         minus=minus, holes=holes)
     with np.errstate(invalid="ignore"):
         tol_plus = np.maximum(2.5 * fine.h, np.nan_to_num(2 * np.abs(fine.d_plus - coarse.d_plus), nan=0.0))
         tol_minus = np.maximum(2.5 * fine.h, np.nan_to_num(2 * np.abs(fine.d_minus - coarse.d_minus), nan=0.0))

@@ -20,6 +20,7 @@ VOCABULARY = [
     "d_minus",
     "stretch_caged",
     "minimal_cage_id",
+    "trapped",
 ]
 
 

@@ -57,7 +57,7 @@ def test_components_must_be_disjoint() -> None:
     e = _err([SQUARE, [[1, 0], [2, 0], [2, 1]]])
     assert "touches" in e.reason
     e = _err([[[0, 0], [10, 0], [10, 10], [0, 10]], [[2, 2], [3, 2], [3, 3]]])
-    assert "holes" in e.reason and e.polygon == 1
+    assert "inside polygon 0" in e.reason and "holes" in e.reason and e.polygon == 1
 
 
 def test_vertex_limit() -> None:
@@ -89,10 +89,11 @@ def test_finger_radius_grows_and_merges() -> None:
     assert obj.finger_radius == 0.1
 
 
-def test_finger_radius_that_closes_a_hole_is_an_error() -> None:
+def test_finger_radius_that_closes_a_mouth_makes_a_hole() -> None:
     ring = [[0, 0], [3, 0], [3, 3], [0, 3], [0, 1.6], [2, 1.6], [2, 1.0], [1, 1.0], [1, 1.45], [0, 1.45]]
-    make_object([ring])  # a C-shape whose mouth is 0.15 wide: fine for point fingers
-    assert "hole" in _err([ring], finger_radius=0.1).reason
+    assert make_object([ring]).n_holes == 0  # a C-shape whose mouth is 0.15 wide: open for point fingers
+    grown = make_object([ring], finger_radius=0.1)  # the mouth closes: the cavity traps a disc finger
+    assert grown.n_holes == 1 and grown.holes[0][0].shape[1] == 2
 
 
 def test_bad_finger_radius() -> None:
