@@ -2,10 +2,11 @@
 
 Content addressing: an object's id is the SHA-256 of its canonical geometry (``CagingObject.
 canonical_polygons()``: CCW, each polygon from its least vertex, polygons sorted; coordinates hashed as exact
-float64 bytes), its finger radius and ``solver.FORMAT_VERSION``. The same object uploaded twice —
-concurrently or not — has one record, so it is computed once. A mesh's id is the SHA-256 of its canonical form
-(``Mesh.canonical_bytes()``: vertices sorted, faces re-indexed, rotated and sorted; exact float64 bytes; the
-finger radius) and ``solver.MESH_FORMAT_VERSION``: the same mesh in any file format has the same id.
+float64 bytes; then its holes, only if it has some), its finger radius and ``solver.FORMAT_VERSION``. The
+same object uploaded twice — concurrently or not — has one record, so it is computed once. A mesh's id is the
+SHA-256 of its canonical form (``Mesh.canonical_bytes()``: vertices sorted, faces re-indexed, rotated and
+sorted; exact float64 bytes; the finger radius) and ``solver.MESH_FORMAT_VERSION``: the same mesh in any file
+format has the same id.
 """
 
 from __future__ import annotations
@@ -98,15 +99,32 @@ class CageQuery:
     pieces: bool = True
 
 
-def object_id(canonical: list[list[list[float]]], finger_radius: float, format_version: int) -> str:
-    """SHA-256 hex of the canonical polygons' float64 bytes, the radius and the solver's format version."""
+def object_id(
+    canonical: list[list[list[float]]],
+    finger_radius: float,
+    format_version: int,
+    holes: list[list[list[list[float]]]] | None = None,
+) -> str:
+    """SHA-256 hex of the canonical polygons' float64 bytes, the radius and the solver's format version; then,
+    only for an object with holes, the canonical holes (``CagingObject.canonical_holes()``), so an object without
+    holes hashes as it always has."""
     h = hashlib.sha256(b"two-finger-caging/object/v1\0")
     h.update(struct.pack("<qdq", int(format_version), float(finger_radius) + 0.0, len(canonical)))
     for polygon in canonical:
-        coords = np.ascontiguousarray(np.asarray(polygon, dtype="<f8") + 0.0)  # -0.0 hashes as 0.0
-        h.update(struct.pack("<q", coords.shape[0]))
-        h.update(coords.tobytes())
+        _hash_ring(h, polygon)
+    if holes and any(holes):
+        h.update(b"holes\0")
+        for rings in holes:
+            h.update(struct.pack("<q", len(rings)))
+            for ring in rings:
+                _hash_ring(h, ring)
     return h.hexdigest()
+
+
+def _hash_ring(h: Any, ring: list[list[float]]) -> None:
+    coords = np.ascontiguousarray(np.asarray(ring, dtype="<f8") + 0.0)  # -0.0 hashes as 0.0
+    h.update(struct.pack("<q", coords.shape[0]))
+    h.update(coords.tobytes())
 
 
 def mesh_object_id(canonical_bytes: bytes, format_version: int) -> str:
@@ -225,19 +243,25 @@ class Catalog:
         try:
             # The id and the stored geometry are the object as given (normalized); the worker grows it by
             # the radius again, so growing here only validates (merged components, closed holes, limit).
-            obj = solver.make_object(body.polygons, 0.0, max_vertices=limit)
+            obj = solver.make_object(body.polygons, 0.0, holes=body.holes, max_vertices=limit)
             if body.finger_radius > 0:
                 solver.make_object(obj, body.finger_radius, max_vertices=limit)
         except solver.InvalidObjectError as exc:
             raise solver_error(exc) from None
         canonical = obj.canonical_polygons()
-        oid = object_id(canonical, body.finger_radius, solver.FORMAT_VERSION)
+        holes = obj.canonical_holes()
+        oid = object_id(canonical, body.finger_radius, solver.FORMAT_VERSION, holes)
         fields = {
-            "n_vertices": sum(len(p) for p in canonical),
+            "n_vertices": sum(len(p) for p in canonical) + sum(len(r) for rs in holes for r in rs),
             "n_polygons": len(canonical),
+            "n_holes": obj.n_holes,
             "finger_radius": float(body.finger_radius),
         }
-        return self._register(oid, fields, lambda: self.store.put_geometry(oid, canonical, body.finger_radius))
+
+        def put() -> None:
+            self.store.put_geometry(oid, canonical, body.finger_radius, holes)
+
+        return self._register(oid, fields, put)
 
     def _register(
         self,

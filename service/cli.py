@@ -132,7 +132,8 @@ def _analyze(args: argparse.Namespace, *, maximal: bool, minimal: bool, obj: Any
         if mesh:
             return solver.analyze(obj, progress=progress)
         return solver.analyze(
-            obj.polygons, obj.finger_radius, method=args.method, maximal=maximal, minimal=minimal, progress=progress
+            obj.polygons, obj.finger_radius, holes=obj.holes, method=args.method, maximal=maximal, minimal=minimal,
+            progress=progress,
         )
     except solver.CagingError as exc:
         raise CommandError(f"{args.object}: {exc}") from None

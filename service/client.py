@@ -110,6 +110,7 @@ class QueryAnswers:
     d_minus: np.ndarray
     stretch_caged: np.ndarray
     minimal_cage_id: np.ndarray
+    trapped: np.ndarray
 
     def __len__(self) -> int:
         return int(self.separation.shape[0])
@@ -134,6 +135,7 @@ class QueryAnswers:
             d_minus=column("d_minus", np.float64, np.nan),
             stretch_caged=column("stretch_caged", np.bool_),
             minimal_cage_id=column("minimal_cage_id", np.int64, -1),
+            trapped=column("trapped", np.bool_),
         )
 
 
@@ -287,9 +289,14 @@ class _Operations:
                 raise _error(outcome)
             return outcome
 
-    def _op_upload(self, polygons: Any, finger_radius: float = 0.0) -> _Op[ObjectAccepted]:
-        """Upload an object (polygons as nested lists or arrays); its id and status (queued, running or ready)."""
-        doc = {"polygons": [np.asarray(p, dtype=np.float64) for p in polygons], "finger_radius": float(finger_radius)}
+    def _op_upload(self, polygons: Any, finger_radius: float = 0.0, *, holes: Any = None) -> _Op[ObjectAccepted]:
+        """Upload an object (polygons as nested lists or arrays; ``holes``: per polygon a list of hole rings);
+        its id and status (queued, running or ready)."""
+        doc: dict[str, Any] = {
+            "polygons": [np.asarray(p, dtype=np.float64) for p in polygons], "finger_radius": float(finger_radius)
+        }
+        if holes is not None:
+            doc["holes"] = [[np.asarray(r, dtype=np.float64) for r in rings] for rings in holes]
         response = yield from self._call("POST", "/v1/objects", orjson.dumps(doc, option=orjson.OPT_SERIALIZE_NUMPY))
         return ObjectAccepted.model_validate_json(response.content)
 

@@ -249,8 +249,8 @@ class JobQueue:
             mesh = solver.mesh_from_json(doc, max_faces=s.max_faces, max_vertices=s.max_mesh_vertices)
             return solver.analyze(mesh, progress=progress)
         return solver.analyze(
-            doc["polygons"], float(doc["finger_radius"]), method=s.method, max_vertices=s.max_vertices,
-            progress=progress,
+            doc["polygons"], float(doc["finger_radius"]), holes=doc.get("holes"), method=s.method,
+            max_vertices=s.max_vertices, progress=progress,
         )  # fmt: skip
 
     def _failed(self, rec: ObjectRecord, exc: Exception, *, transient: bool) -> None:

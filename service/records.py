@@ -46,6 +46,7 @@ class ObjectRecord:
     n_vertices: int
     n_polygons: int
     finger_radius: float
+    n_holes: int = 0
     progress: float = 0.0
     stage: str = ""
     attempts: int = 0

@@ -55,9 +55,17 @@ class _Model(BaseModel):
 
 
 class ObjectIn(_Model):
-    """An object to analyse: k >= 1 disjoint simple polygons (vertex lists, not closed) and a finger radius."""
+    """An object to analyse: k >= 1 disjoint simple polygons (vertex lists, not closed), optionally their
+    holes, and a finger radius."""
 
     polygons: list[Annotated[list[Point], Field(min_length=3)]] = Field(min_length=1)
+    holes: list[list[Annotated[list[Point], Field(min_length=3)]]] | None = Field(
+        None,
+        description="per polygon (parallel to `polygons`) a list of hole rings (vertex lists, not closed, either "
+        "orientation), each simple and strictly inside its polygon, the holes of a polygon disjoint; no polygon "
+        "may lie inside a hole. A finger inside a hole is trapped. Absent or all empty: the same object (and "
+        "object id) as without the key",
+    )
     finger_radius: Coordinate = Field(0.0, ge=0.0)
 
 
@@ -94,6 +102,7 @@ class ObjectStatus(_Model):
     kind: ObjectKind = Field("polygons", description="polygons (2D) or mesh (3D)")
     n_vertices: int
     n_polygons: int | None = Field(None, description="polygons of a 2D object (null for a mesh)")
+    n_holes: int | None = Field(None, description="holes of a 2D object's polygons (null for a mesh)")
     n_faces: int | None = Field(None, description="faces of a mesh (null for polygons)")
     n_bodies: int | None = Field(None, description="bodies of a mesh (null for polygons)")
     finger_radius: float
@@ -166,18 +175,27 @@ class MeshQueryIn(_Model):
     configurations: list[Configuration3] = Field(min_length=1)
 
 
+_TRAPPED_NULL = "; null when in collision or trapped"
+
+
 class QueryResult(_Model):
     """One configuration's answer; d values and cage ids are null when they do not apply. For a mesh, stretch
     is not computed: ``d_minus`` and ``minimal_cage_id`` are null and ``stretch_caged`` is false."""
 
-    separation: float
-    in_collision: bool
-    d_plus: float | None
-    squeeze_caged: bool
-    maximal_cage_id: int | None
-    d_minus: float | None
-    stretch_caged: bool
-    minimal_cage_id: int | None
+    separation: float = Field(description="the distance of the two fingers (always given)")
+    in_collision: bool = Field(description="a finger is strictly inside the object (touching is allowed)")
+    d_plus: float | None = Field(description="d⁺: the largest separation the squeeze cage allows" + _TRAPPED_NULL)
+    squeeze_caged: bool = Field(description="caged by squeezing (separation < d⁺), or trapped")
+    maximal_cage_id: int | None = Field(description="the maximal cage holding it" + _TRAPPED_NULL)
+    d_minus: float | None = Field(description="d⁻: the least separation the stretch cage allows" + _TRAPPED_NULL)
+    stretch_caged: bool = Field(description="caged by stretching (separation > d⁻), or trapped")
+    minimal_cage_id: int | None = Field(description="the minimal cage holding it" + _TRAPPED_NULL)
+    trapped: bool = Field(
+        False,
+        description="a finger is inside a hole of the object (its boundary included) and neither is in collision: "
+        "the object cannot escape whatever the other finger does, so the configuration is squeeze- and "
+        "stretch-caged with d_plus, d_minus and the cage ids null (always false for a mesh)",
+    )
 
 
 class QueryOut(_Model):
@@ -195,6 +213,7 @@ class ErrorDetail(BaseModel):
     value: int | None = None
     maximum: int | None = None
     polygon: int | None = None
+    hole: int | None = None
     vertex: int | None = None
     status: JobStatus | None = None
     errors: list[dict[str, object]] | None = None

@@ -101,9 +101,14 @@ class Store:
     def _artifact_key(object_id: str) -> str:
         return f"{object_id}.analysis"
 
-    def put_geometry(self, object_id: str, polygons: list[list[list[float]]], finger_radius: float) -> None:
-        """Store the canonical geometry of an object (JSON) before its job is enqueued."""
-        doc = {"polygons": polygons, "finger_radius": finger_radius}
+    def put_geometry(
+        self, object_id: str, polygons: list[list[list[float]]], finger_radius: float, holes: list | None = None
+    ) -> None:
+        """Store the canonical geometry of an object (JSON) before its job is enqueued; ``holes`` only when the
+        object has some."""
+        doc: dict = {"polygons": polygons, "finger_radius": finger_radius}
+        if holes and any(holes):
+            doc["holes"] = holes
         self.blobs.put(self._geometry_key(object_id), orjson.dumps(doc))
 
     def put_mesh(self, object_id: str, canonical: dict) -> None:
@@ -111,7 +116,8 @@ class Store:
         self.blobs.put(self._geometry_key(object_id), orjson.dumps(canonical))
 
     def get_object(self, object_id: str) -> dict:
-        """The stored geometry document: ``{"polygons", "finger_radius"}`` or ``{"mesh", "finger_radius"}``."""
+        """The stored geometry document: ``{"polygons", "finger_radius"}`` (and ``"holes"`` when the object has
+        some) or ``{"mesh", "finger_radius"}``."""
         data = self.blobs.open(self._geometry_key(object_id))
         if data is None:
             raise FileNotFoundError(f"no geometry stored for object {object_id}")

@@ -90,7 +90,7 @@ def test_raw_http_vocabulary_and_collisions(server: Server, client: CagingClient
     rows = r.json()["results"]
     assert [list(row) for row in rows] == [
         ["separation", "in_collision", "d_plus", "squeeze_caged", "maximal_cage_id",
-         "d_minus", "stretch_caged", "minimal_cage_id"]
+         "d_minus", "stretch_caged", "minimal_cage_id", "trapped"]
     ] * 3  # fmt: skip
     expected = _reference(U_SHAPE).query(np.array([inside, pocket, free])).to_records()
     assert rows == expected

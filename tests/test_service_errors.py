@@ -88,11 +88,33 @@ def test_invalid_geometry(server: Server, polygons: list, polygon: int | None, w
         assert error["polygon"] is not None
 
 
-def test_growth_that_closes_a_hole_is_rejected(server: Server) -> None:
+def test_growth_that_encloses_a_region_makes_a_hole(server: Server) -> None:
     cup = [[0, 0], [3, 0], [3, 3], [2, 3], [2, 1], [1, 1], [1, 3], [0, 3]]
     lid = [[0, 3.2], [3, 3.2], [3, 4], [0, 4]]
     r = httpx.post(f"{server.url}/v1/objects", json={"polygons": [cup, lid], "finger_radius": 0.2})
-    assert r.status_code == 422 and r.json()["error"]["code"] == "invalid_object"
+    assert r.status_code == 202, r.text  # the disc finger in the cup under the lid is trapped (tests/test_holes.py)
+
+
+def test_invalid_holes_are_422_naming_polygon_hole_and_vertex(server: Server) -> None:
+    outer = [[0, 0], [10, 0], [10, 10], [0, 10]]
+    inner = [[2, 2], [4, 2], [4, 4], [2, 4]]
+    cases = [
+        ({"holes": [[inner, [[6, 6], [12, 6], [8, 8]]]]}, (0, 1, 1), "strictly inside"),
+        ({"holes": [[[[1, 1], [5, 5], [5, 1], [1, 5]]]]}, (0, 0, 0), "self-intersection"),
+        ({"holes": [[inner, [[3, 3], [6, 3], [6, 6], [3, 6]]]]}, (0, 0, None), "overlaps hole 1"),
+        ({"holes": [[inner], []]}, (None, None, None), "one entry"),
+    ]
+    for extra, (polygon, hole, vertex), words in cases:
+        r = httpx.post(f"{server.url}/v1/objects", json={"polygons": [outer], **extra})
+        error = _error(r, 422, "invalid_object")
+        assert words in error["message"], error
+        assert (error["polygon"], error.get("hole"), error["vertex"]) == (polygon, hole, vertex), error
+    island = {"polygons": [outer, [[2.5, 2.5], [3.5, 2.5], [3.5, 3.5]]], "holes": [[inner], []]}
+    error = _error(httpx.post(f"{server.url}/v1/objects", json=island), 422, "invalid_object")
+    assert "island" in error["message"] and error["polygon"] == 1
+    bad = {"polygons": [outer], "holes": [[[[1, 1], [2, 1]]]]}  # a ring of two vertices: the schema says where
+    error = _error(httpx.post(f"{server.url}/v1/objects", json=bad), 422, "invalid_request")
+    assert error["errors"][0]["loc"][:3] == ["holes", 0, 0], error
 
 
 @pytest.mark.parametrize(

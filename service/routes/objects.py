@@ -125,6 +125,7 @@ def _status(record: ObjectRecord) -> ObjectStatus:
             "kind": record.kind,
             "n_vertices": record.n_vertices,
             "n_polygons": record.n_polygons if record.kind == "polygons" else None,
+            "n_holes": record.n_holes if record.kind == "polygons" else None,
             "n_faces": record.n_faces if record.kind == "mesh" else None,
             "n_bodies": record.n_bodies if record.kind == "mesh" else None,
             "finger_radius": record.finger_radius,
