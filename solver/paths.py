@@ -7,6 +7,10 @@ answers, without sampling:
 * ``collision_free``: neither finger's motion goes into the object's interior (touching its boundary is
   allowed): first-entry ray shooting along each finger's segment and the strictly-inside test at the start
   (:mod:`solver.predicates`).
+* holes: the collision test is the object's with its holes. A finger in a hole stays in it along any
+  collision-free motion (the hole is surrounded by material), so a path starting with a finger in a hole is
+  trapped: caged throughout up to its first collision, with no cage (id -1) and no margin (NaN). A path
+  starting with both fingers outside never reaches a hole: it is checked on the filled object.
 * for each analysed problem, whether the path stays in one cage all the way (squeeze: w(t) < d⁺(t); stretch:
   w(t) > d⁻(t)), the cage, the first violation (segment, t, u, v, reason) and the least margin d⁺ − w
   (or w − d⁻) with where it occurs.
@@ -875,8 +879,10 @@ def check_paths(analysis: Any, paths: Any, offsets: Any = None) -> PathCheckResu
     :meth:`solver.Analysis.check_paths`)."""
     W, off = as_paths(paths, offsets)
     P = len(off) - 1
-    start_hit, end_seg, end_t = _collisions(analysis.grid, W, off)
+    material = getattr(analysis, "material", None)  # an object with holes: collisions with its material
+    start_hit, end_seg, end_t = _collisions(analysis.grid if material is None else material, W, off)
     q = analysis.query(W[off[:-1]])
+    trapped = q.trapped & ~start_hit
     verdicts: dict[str, PathVerdicts | None] = {"squeeze": None, "stretch": None}
     for name, model in (("squeeze", analysis.squeeze), ("stretch", analysis.stretch)):
         if model is None:
@@ -887,12 +893,16 @@ def check_paths(analysis: Any, paths: Any, offsets: Any = None) -> PathCheckResu
             cage, margin = q.minimal_cage_id.copy(), q.separation - q.d_minus
         # out columns: violation segment, t, reason; least margin, its segment, its t; error flag
         out = np.tile(np.array([-1.0, np.nan, -1.0, np.inf, -1.0, np.nan, 0.0]), (P, 1))
-        uncaged = cage < 0
+        uncaged = (cage < 0) & ~trapped
         out[uncaged, :6] = (0, 0.0, NOT_CAGED, 0.0, 0, 0.0)  # the start is not caged
         out[start_hit, :6] = (0, 0.0, COLLISION, np.nan, -1, np.nan)
         out[~uncaged, 3:6] = np.stack([margin[~uncaged], np.zeros(int(np.sum(~uncaged))),
                                        np.zeros(int(np.sum(~uncaged)))], axis=1)  # fmt: skip
-        todo = np.flatnonzero(~uncaged & ~start_hit).astype(np.int64)
+        # trapped: caged up to the first collision (the violation), no margin
+        out[trapped, 3:6] = (np.inf, -1, np.nan)
+        hit = np.flatnonzero(trapped & (end_t >= 0))
+        out[hit, :3] = np.stack([end_seg[hit], end_t[hit], np.full(len(hit), COLLISION)], axis=1)
+        todo = np.flatnonzero(~uncaged & ~start_hit & ~trapped).astype(np.int64)
         if len(todo):
             _run(analysis, model, name, W, off, todo, end_seg, end_t, margin, cage, out)
         if np.any(out[:, 6] > 0):

@@ -39,7 +39,7 @@ import numba as nb
 import numpy as np
 
 from .convex import ConvexSqueeze, _element_distance, _project_on_element
-from .errors import CagingError, InvalidConfigurationError
+from .errors import CagingError, InvalidConfigurationError, UnsupportedError
 from .paths import PathCheckResult, check_paths
 from .predicates import closest_point_on_segment, first_entry, first_entry_kernel, point_segment_distance
 from .stretch import _dist, _fly, _pidx, _receding, stretch_piece
@@ -113,6 +113,11 @@ def plan_path(analysis: Any, start: Any, goal: Any, problem: str = "squeeze") ->
         raise ValueError(f"the {problem} problem was not analysed ({'maximal' if problem == 'squeeze' else 'minimal'}"
                          "=False)")  # fmt: skip
     q = analysis.query(np.stack([s, g]))
+    if q.trapped.any():
+        raise UnsupportedError(
+            f"the {'start' if q.trapped[0] else 'goal'} has a finger in a hole of the object: it is trapped there "
+            "(no collision-free motion leaves the hole), and motions inside holes are not planned"
+        )
     ids = q.maximal_cage_id if problem == "squeeze" else q.minimal_cage_id
     cs, cg = int(ids[0]), int(ids[1])
 

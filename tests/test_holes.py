@@ -296,3 +296,44 @@ def test_picture_draws_the_holes() -> None:
     region = caging_region(_analysis("bracket"), (-0.5, -0.5), resolution=32)
     svg = render_svg(_analysis("bracket"), region=region)
     assert svg.count('data-trapped="true"') >= 2  # the two bolt holes: raster and exact squeeze pieces
+
+
+def test_paths_with_a_finger_in_a_hole_are_trapped_until_a_collision() -> None:
+    a = _analysis("mug")
+    filled = _filled("mug")
+    paths = [
+        [[[4.7, 2.0], [-1, 2]], [[5.2, 3.2], [-1, 6]], [[4.6, 1.7], [8, 8]]],  # in the hole, the other roams
+        [[[5.0, 2.5], [-1, 2]], [[3.0, 2.5], [-1, 2]]],  # leaves the hole into the material at x = 4.5
+        [[[4.3, 2.0], [-1, 2]], [[5.0, 2.5], [-1, 2]]],  # starts in the material
+        [[[-1, 2.5], [7, 2.5]], [[-1, 3.0], [7, 3.0]]],  # both outside: as for the filled mug
+        [[[-1, 2.5], [5.0, 2.5]], [[-1, 2.5], [5.0, 2.6]]],  # v stays in the hole: trapped throughout
+        [[[-1, -1], [7, 0.5]], [[-1, -1], [5.0, 2.5]]],  # goes into the hole from outside: a collision
+    ]  # fmt: skip
+    res = a.check_paths(paths)
+    ref = filled.check_paths(paths[3:4])
+    assert res.collision_free.tolist() == [True, False, False, True, True, False]
+    sq, st = res.squeeze, res.stretch
+    assert sq is not None and st is not None
+    for v in (sq, st):
+        assert v.caged_throughout.tolist()[:3] == [True, False, False]
+        assert v.caged_throughout[4]
+        assert v.cage_id[0] == -1 and math.isnan(v.min_margin[0]) and v.min_margin_segment[0] == -1
+        assert v.reason_names()[1] == v.reasons[0] and v.violation_segment[1] == 0
+        assert v.violation_t[1] == pytest.approx(0.25, abs=1e-9)  # x from 5 to 3 enters the material at 4.5
+        rec = v.to_records()[0]
+        assert rec["caged_throughout"] and rec["first_violation"] is None and rec["min_margin"] is None
+    for name in ("squeeze", "stretch"):
+        got, want = getattr(res, name), getattr(ref, name)
+        assert got.caged_throughout[3] == want.caged_throughout[0] and got.cage_id[3] == want.cage_id[0]
+        assert got.min_margin[3] == want.min_margin[0]
+
+
+def test_plans_with_a_finger_in_a_hole_are_unsupported() -> None:
+    a = _analysis("mug")
+    with pytest.raises(solver.UnsupportedError, match="hole"):
+        a.plan_path([[5.0, 2.5], [-1, 2]], [[5.1, 2.6], [-1, 2]])
+    with pytest.raises(solver.UnsupportedError, match="goal"):
+        a.plan_path([[-1, 2.5], [7, 2.5]], [[5.1, 2.6], [-1, 2]])
+    plan = a.plan_path([[-1, 2.5], [7, 2.5]], [[-1, 3.0], [7, 3.0]])
+    ref = _filled("mug").plan_path([[-1, 2.5], [7, 2.5]], [[-1, 3.0], [7, 3.0]])
+    assert plan.found == ref.found and plan.reason == ref.reason
