@@ -337,3 +337,18 @@ def test_plans_with_a_finger_in_a_hole_are_unsupported() -> None:
     plan = a.plan_path([[-1, 2.5], [7, 2.5]], [[-1, 3.0], [7, 3.0]])
     ref = _filled("mug").plan_path([[-1, 2.5], [7, 2.5]], [[-1, 3.0], [7, 3.0]])
     assert plan.found == ref.found and plan.reason == ref.reason
+
+
+def test_the_readme_holes_example_says_what_it_does() -> None:
+    import re
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+    section = readme[readme.index("**Objects with holes**") :]
+    match = re.search(r"```python\n(.*?)```", section, re.S)
+    assert match is not None
+    scope: dict[str, object] = {"solver": solver}
+    exec(compile(match.group(1), "README.md", "exec"), scope)  # noqa: S102 - our own documentation
+    q = scope["q"]
+    assert q.trapped.tolist() == [True, False] and q.squeeze_caged[0] and q.stretch_caged[0]  # type: ignore[attr-defined]
+    assert math.isnan(q.d_plus[0]) and q.maximal_cage_id[0] == -1  # type: ignore[attr-defined]

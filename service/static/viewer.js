@@ -13,6 +13,7 @@
   const state = {
     examples: [],
     polygons: [], // the object being edited: list of [[x, y], ...]
+    holes: null, // per polygon its hole rings (null: none), as in {"polygons", "holes"}
     objectId: null, // set once the analysis is ready and the picture is the server's
     drawing: null, // vertices of the polygon being drawn, or null
     drawView: null, // the view fixed while drawing
@@ -63,17 +64,21 @@
       }
     }
     if (!Array.isArray(data) && data.finger_radius !== undefined) $("finger-radius").value = data.finger_radius;
-    return { polygons, finger_radius: Number($("finger-radius").value) || 0 };
+    const holes = !Array.isArray(data) && Array.isArray(data.holes) ? data.holes : null; // the server validates
+    return { polygons, ...(holes ? { holes } : {}), finger_radius: Number($("finger-radius").value) || 0 };
   }
 
   function writeObject() {
     const rows = state.polygons.map((p) => "  " + JSON.stringify(p));
-    $("object-json").value = "[\n" + rows.join(",\n") + "\n]";
+    const text = "[\n" + rows.join(",\n") + "\n]";
+    $("object-json").value = state.holes ? `{"polygons": ${text},\n"holes": ${JSON.stringify(state.holes)}}` : text;
   }
 
   function objectEdited() {
     try {
-      state.polygons = parseObject().polygons;
+      const parsed = parseObject();
+      state.polygons = parsed.polygons;
+      state.holes = parsed.holes || null;
       $("object-error").textContent = "";
     } catch (e) {
       $("object-error").textContent = e.message;
@@ -129,7 +134,8 @@
     const world = svgEl("g", { class: "world", transform: `matrix(${view.s} 0 0 ${-view.s} ${view.tx} ${view.ty})` }, svg);
     const obj = svgEl("g", { id: "object", class: "object" }, world);
     state.polygons.forEach((p, i) =>
-      svgEl("path", { class: "polygon", d: ringPath(p), "data-polygon": i, fill: "#9aa3ad", stroke: "#4a525a",
+      svgEl("path", { class: "polygon", d: ringPath(p) + ((state.holes && state.holes[i]) || []).map(ringPath).join(""),
+        "data-polygon": i, "fill-rule": "evenodd", fill: "#9aa3ad", stroke: "#4a525a",
         "stroke-width": 1.2, "vector-effect": "non-scaling-stroke" }, obj));
     if (state.drawing && state.drawing.length) {
       const pts = state.drawing.map(([x, y]) => `${x},${y}`).join(" ");
@@ -191,6 +197,7 @@
     $("draw").textContent = "Draw polygon";
     if (pts.length >= 3) {
       state.polygons.push(pts);
+      if (state.holes) state.holes.push([]);
       writeObject();
     } else if (pts.length) {
       $("object-error").textContent = "a polygon needs at least 3 vertices";
@@ -397,8 +404,8 @@
     svgEl("line", { class: "hover-finger", x1: u[0], y1: u[1], x2: v[0], y2: v[1], "stroke-dasharray": "3 3",
       "vector-effect": "non-scaling-stroke" }, overlay);
     svgEl("circle", { class: "hover-finger", cx: v[0], cy: v[1], r: 4 / pxPerUnit(), "vector-effect": "non-scaling-stroke" }, overlay);
-    const verdict = r.in_collision ? "in collision" : [r.squeeze_caged ? "squeeze-caged" : "", r.stretch_caged ? "stretch-caged" : ""]
-      .filter(Boolean).join(", ") || "not caged";
+    const verdict = r.in_collision ? "in collision" : r.trapped ? "trapped (a finger in a hole): squeeze- and stretch-caged"
+      : [r.squeeze_caged ? "squeeze-caged" : "", r.stretch_caged ? "stretch-caged" : ""].filter(Boolean).join(", ") || "not caged";
     $("readout").textContent =
       `v = (${fmt(v[0])}, ${fmt(v[1])})   w = ${fmt(r.separation)}\n` +
       `d⁺ = ${fmt(r.d_plus)}   d⁻ = ${fmt(r.d_minus)}\n${verdict}`;
@@ -439,6 +446,7 @@
     const ex = state.examples[Number($("example").value)];
     if (!ex) return;
     state.polygons = ex.polygons.map((p) => p.map((q) => q.slice()));
+    state.holes = ex.holes ? ex.holes.map((rs) => rs.map((r) => r.map((q) => q.slice()))) : null;
     writeObject();
     objectEdited();
   }
@@ -456,6 +464,7 @@
     $("draw").addEventListener("click", toggleDraw);
     $("clear").addEventListener("click", () => {
       state.polygons = [];
+      state.holes = null;
       state.drawing = null;
       $("object-json").value = "";
       objectEdited();
