@@ -139,7 +139,7 @@ class Analysis:
     def n_holes(self) -> int:
         return self.object.n_holes
 
-    def locate(self, points: Any) -> tuple[np.ndarray, np.ndarray]:
+    def classify(self, points: Any) -> tuple[np.ndarray, np.ndarray]:
         """Per point (N, 2): is it strictly inside the material (a finger there is in collision), and is it in
         a hole, its boundary included (a finger there is trapped)?"""
         P = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 2)
@@ -157,8 +157,8 @@ class Analysis:
         with its holes filled (``self.grid``), which the fingers cannot enter."""
         U, V = _configurations(u, v)
         w = np.hypot(U[:, 0] - V[:, 0], U[:, 1] - V[:, 1])
-        cu, hu = self.locate(U)
-        cv, hv = self.locate(V)
+        cu, hu = self.classify(U)
+        cv, hv = self.classify(V)
         hit = cu | cv
         trapped = ~hit & (hu | hv)
         free = np.flatnonzero(~hit & ~trapped)
