@@ -47,15 +47,25 @@ HOLED = {
 }
 
 
+#: disc fingers: (shape, radius); the bracket's bolt holes (radius 0.6) close at 0.6, the washer's shrinks
+DISCS = {"washer_disc": ("washer", 0.4), "bracket_disc": ("bracket", 0.62), "glyph_A_disc": ("glyph_A", 0.15)}
+
+
+def _shape(name: str) -> tuple[list, list, float]:
+    base, radius = DISCS.get(name, (name, 0.0))
+    return (*HOLED[base], radius)
+
+
 @functools.cache
 def _analysis(name: str, method: str = "convex") -> solver.Analysis:
-    polygons, holes = HOLED[name]
-    return solver.analyze(polygons, holes=holes, method=method)
+    polygons, holes, radius = _shape(name)
+    return solver.analyze(polygons, radius, holes=holes, method=method)
 
 
 @functools.cache
 def _filled(name: str, method: str = "convex") -> solver.Analysis:
-    return solver.analyze(HOLED[name][0], method=method)
+    polygons, _, radius = _shape(name)
+    return solver.analyze(polygons, radius, method=method)
 
 
 def _sample(rng: np.random.Generator, geom: shapely.Geometry, n: int, clear: float) -> np.ndarray:
@@ -80,9 +90,9 @@ def _configs(name: str) -> dict[str, np.ndarray]:
     box = shapely.box(x0 - pad, y0 - pad, x1 + pad, y1 + pad)
     outside = box.difference(obj.filled())
     clear = 0.02 * obj.scale
-    ins = [_sample(rng, h, 30, clear) for h in holes]
+    ins = [_sample(rng, h, 30, clear) for h in holes] or [np.zeros((0, 2))]
     out = _sample(rng, outside, 200, clear)
-    fam = {"one hole": np.stack([ins[0][:15], ins[0][15:]], axis=1)}
+    fam = {"one hole": np.stack([ins[0][:15], ins[0][15:30]], axis=1)}
     if len(ins) > 1:
         fam["two holes"] = np.stack([ins[0], ins[1]], axis=1)
     both = np.concatenate(ins)[:50]
@@ -102,13 +112,17 @@ def _configs(name: str) -> dict[str, np.ndarray]:
 def _reference(name: str):
     fam = _configs(name)
     C = np.concatenate(list(fam.values()))
-    polygons, holes = HOLED[name]
+    polygons, holes, radius = _shape(name)
+    if radius:  # the brute force's own growth: shapely's buffer (coarser arcs than the solver's, within tolerance)
+        parts = shapely.Polygon(polygons[0], holes[0]).buffer(radius, quad_segs=8)
+        polygons = [np.asarray(parts.exterior.coords)[:-1]]
+        holes = [[np.asarray(r.coords)[:-1] for r in parts.interiors]]
     fine, _, tol_plus, tol_minus = brute_force_with_tolerance(polygons, C, R=36.0, holes=holes)
     labels = np.concatenate([[k] * len(v) for k, v in fam.items()])
     return C, labels, fine, tol_plus, tol_minus
 
 
-@pytest.mark.parametrize("name", sorted(HOLED))
+@pytest.mark.parametrize("name", [*sorted(HOLED), *DISCS])
 def test_against_brute_force_with_holes(name: str) -> None:
     """Trapped exactly where the brute force finds no way out; elsewhere d⁺ and d⁻ within its tolerance."""
     C, labels, ref, tol_plus, tol_minus = _reference(name)
@@ -138,7 +152,7 @@ def test_against_brute_force_with_holes(name: str) -> None:
                 assert caged[k], (name, k, C[k].tolist())
 
 
-@pytest.mark.parametrize("name", sorted(HOLED))
+@pytest.mark.parametrize("name", [*sorted(HOLED), "washer_disc"])
 @pytest.mark.parametrize("method", ["convex", "edges"])
 def test_fingers_outside_get_the_filled_objects_answers(name: str, method: str) -> None:
     C = _configs(name)["outside"]
