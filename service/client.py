@@ -124,6 +124,7 @@ class QueryAnswers:
     d_minus: np.ndarray
     stretch_caged: np.ndarray
     minimal_cage_id: np.ndarray
+    trapped: np.ndarray
 
     def __len__(self) -> int:
         return int(self.separation.shape[0])
@@ -148,6 +149,7 @@ class QueryAnswers:
             d_minus=column("d_minus", np.float64, np.nan),
             stretch_caged=column("stretch_caged", np.bool_),
             minimal_cage_id=column("minimal_cage_id", np.int64, -1),
+            trapped=column("trapped", np.bool_),
         )
 
 
@@ -168,7 +170,7 @@ class QueryAnswers:
         for f in dataclasses.fields(cls):
             name = f.name
             values = [r[name] for r in rows]
-            if name in ("in_collision", "squeeze_caged", "stretch_caged"):
+            if name in ("in_collision", "squeeze_caged", "stretch_caged", "trapped"):
                 out[name] = np.array(values, dtype=np.bool_)
                 continue
             col = np.array(values, dtype=np.float64).reshape(len(rows))  # null becomes NaN
@@ -329,7 +331,9 @@ def _mesh_body(source: Any, faces: Any, file_type: str | None, finger_radius: fl
     return data, media_type
 
 
-def _object_body(source: Any, finger_radius: float | None) -> tuple[bytes, str, dict[str, Any] | None]:
+def _object_body(
+    source: Any, finger_radius: float | None, holes: Any = None
+) -> tuple[bytes, str, dict[str, Any] | None]:
     """The upload body of a polygon object, its media type and query parameters (see ``upload``)."""
     dump = orjson.OPT_SERIALIZE_NUMPY
     params = None if finger_radius is None else {"finger_radius": repr(float(finger_radius))}
@@ -338,7 +342,11 @@ def _object_body(source: Any, finger_radius: float | None) -> tuple[bytes, str, 
         return orjson.dumps(geo, option=dump), GEOJSON, params
     if isinstance(source, dict):
         return orjson.dumps(source, option=dump), GEOJSON if "type" in source else _JSON, params
-    doc = {"polygons": [np.asarray(p, dtype=np.float64) for p in source], "finger_radius": float(finger_radius or 0.0)}
+    doc: dict[str, Any] = {
+        "polygons": [np.asarray(p, dtype=np.float64) for p in source], "finger_radius": float(finger_radius or 0.0)
+    }
+    if holes is not None:
+        doc["holes"] = [[np.asarray(r, dtype=np.float64) for r in rings] for rings in holes]
     return orjson.dumps(doc, option=dump), _JSON, None
 
 
@@ -415,13 +423,16 @@ class _Operations:
                 raise _error(outcome)
             return outcome
 
-    def _op_upload(self, polygons: Any, finger_radius: float | None = None) -> _Op[ObjectAccepted]:
-        """Upload an object: polygons as nested lists or arrays, an object document dict (``{"polygons", ...}``),
-        a GeoJSON dict (Polygon, MultiPolygon, Feature, FeatureCollection), or a shapely Polygon / MultiPolygon
-        (anything with ``__geo_interface__``; sent as GeoJSON, every float exactly). ``finger_radius`` defaults
-        to the one the object states, else 0; a different one is a 422. Its id and status (queued, running or
-        ready): the same object in any form has the same id."""
-        body, media_type, params = _object_body(polygons, finger_radius)
+    def _op_upload(
+        self, polygons: Any, finger_radius: float | None = None, *, holes: Any = None
+    ) -> _Op[ObjectAccepted]:
+        """Upload an object: polygons as nested lists or arrays (``holes``: per polygon a list of hole rings), an
+        object document dict (``{"polygons", "holes", ...}``), a GeoJSON dict (Polygon, MultiPolygon, Feature,
+        FeatureCollection), or a shapely Polygon / MultiPolygon (anything with ``__geo_interface__``; sent as
+        GeoJSON, every float exactly, holes included). ``finger_radius`` defaults to the one the object states,
+        else 0; a different one is a 422. Its id and status (queued, running or ready): the same object in any
+        form has the same id."""
+        body, media_type, params = _object_body(polygons, finger_radius, holes)
         response = yield from self._call("POST", "/v1/objects", body, params=params, content_type=media_type)
         return ObjectAccepted.model_validate_json(response.content)
 

@@ -64,7 +64,7 @@ SMALL_ROWS = 32
 #: The fields of a query answer, in the order of the API.
 QUERY_FIELDS = (
     "separation", "in_collision", "d_plus", "squeeze_caged", "maximal_cage_id", "d_minus", "stretch_caged",
-    "minimal_cage_id",
+    "minimal_cage_id", "trapped",
 )  # fmt: skip
 #: The violation reasons of a path check by code (``solver.paths.REASONS``: the service need not import it).
 REASON_NAMES = {

@@ -3,7 +3,6 @@ error naming the feature, polygon, ring and position."""
 
 from __future__ import annotations
 
-import inspect
 import json
 from typing import Any
 
@@ -17,9 +16,6 @@ from hypothesis import strategies as st
 import solver
 from service.catalog import object_id
 from solver.formats import from_geojson, from_shapely, from_wkt, object_document
-
-HOLES = "holes" in inspect.signature(solver.make_object).parameters
-needs_holes = pytest.mark.skipif(not HOLES, reason="make_object takes no holes yet (the holes branch)")
 
 # Awkward decimals: the formats must carry float64 coordinates exactly (WKT and JSON text alike).
 ODD = [[[0.1, 1 / 3], [2.7000000000000006, 0.2], [2.5, 1.9], [1e-7, 5.123456789012345]]]
@@ -94,7 +90,6 @@ def test_holes_go_into_the_document_parallel_to_the_polygons() -> None:
     assert object_document([[SQUARE, HOLE], [ISLAND]]) == want
 
 
-@needs_holes
 def test_a_holed_document_makes_the_object_of_its_json_form() -> None:
     doc = from_wkt("POLYGON ((0 0, 10 0, 10 10, 0 10, 0 0), (3 3, 3 7, 7 7, 7 3, 3 3))")
     obj = solver.make_object(doc["polygons"], doc["finger_radius"], holes=doc["holes"])  # type: ignore[call-arg]

@@ -3,7 +3,6 @@ object), refuses other extensions, and ``caging trace`` turns a mask image into 
 
 from __future__ import annotations
 
-import inspect
 import json
 from pathlib import Path
 from typing import Any
@@ -12,11 +11,9 @@ import numpy as np
 import pytest
 from _service_server import CUPS, U_SHAPE
 
-import solver
 from service.cli import main
 
 RADIUS = 0.05
-HOLES = "holes" in inspect.signature(solver.make_object).parameters
 
 
 def run(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:
@@ -122,10 +119,6 @@ def test_trace_writes_an_object_that_solve_reads(capsys: pytest.CaptureFixture[s
     assert code == 2 and "missing.png" in err
 
 
-@pytest.mark.skipif(
-    not HOLES,
-    reason="make_object takes no holes yet (the holes branch)",
-)
 def test_a_washer_solves_alike_in_every_format_and_traced(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     outer, hole = [[0, 0], [10, 0], [10, 10], [0, 10]], [[3, 3], [3, 7], [7, 7], [7, 3]]
     paths = {k: tmp_path / f"washer.{k}" for k in ("json", "geojson", "wkt")}

@@ -5,7 +5,6 @@ finger radius from the body or the ``finger_radius`` parameter (a conflict is a 
 from __future__ import annotations
 
 import asyncio
-import inspect
 import json
 from typing import Any
 
@@ -15,13 +14,11 @@ import pytest
 import shapely
 from _service_server import CUPS, U_SHAPE, Server, star
 
-import solver
 from service.client import AsyncCagingClient, CagingAPIError, CagingClient
 from solver.trace import trace_mask
 
 LIMITS = {"CAGING_MAX_VERTICES": "400", "CAGING_MAX_OBJECT_BYTES": "65536"}
 RADIUS = 0.05
-HOLES = "holes" in inspect.signature(solver.make_object).parameters
 
 
 def closed(ring: list[list[float]]) -> list[list[float]]:
@@ -186,7 +183,6 @@ def test_the_sdk_uploads_shapely_geometries_and_geojson(server: Server) -> None:
     assert asyncio.run(run()) == [oid]
 
 
-@pytest.mark.skipif(not HOLES, reason="make_object takes no holes yet (the holes branch)")
 def test_a_washer_in_any_format_has_the_id_of_its_json_form(server: Server) -> None:
     outer, hole = [[0, 0], [10, 0], [10, 10], [0, 10]], [[3, 3], [3, 7], [7, 7], [7, 3]]
     oid = accepted(post(server, json.dumps({"polygons": [outer], "holes": [[hole]]}), "application/json"))

@@ -88,7 +88,7 @@ def test_async_client_retries_and_converts_arrays() -> None:
     calls: list[float] = []
     row = {
         "separation": 1.0, "in_collision": False, "d_plus": 2.0, "squeeze_caged": True, "maximal_cage_id": 3,
-        "d_minus": None, "stretch_caged": False, "minimal_cage_id": None,
+        "d_minus": None, "stretch_caged": False, "minimal_cage_id": None, "trapped": False,
     }  # fmt: skip
     responses = [httpx.Response(503, headers={"Retry-After": "0"}), httpx.Response(200, json={"results": [row]})]
 

@@ -3,7 +3,6 @@ mask's pixel squares, with the mask's topology."""
 
 from __future__ import annotations
 
-import inspect
 import io
 import math
 from typing import Any
@@ -176,12 +175,12 @@ def test_without_the_extra_the_error_names_it(
     assert "[trace]" in capsys.readouterr().err
 
 
-@pytest.mark.skipif(
-    "holes" not in inspect.signature(solver.make_object).parameters,
-    reason="make_object takes no holes yet (the holes branch)",
-)
 @pytest.mark.parametrize("tolerance", [0.0, 1.0])
-def test_a_traced_washer_and_an_island_in_its_hole_are_a_valid_object(tolerance: float) -> None:
+def test_a_traced_washer_is_a_valid_object_and_an_island_in_its_hole_is_refused_by_name(tolerance: float) -> None:
+    washer_doc = trace_mask(washer(), tolerance)
+    solver.make_object(washer_doc["polygons"], 0.0, holes=washer_doc["holes"])  # valid: no error
     doc = trace_mask(washer() | disc(48, 48, 24, 24, 3), tolerance)
     assert sorted(len(h) for h in doc["holes"]) == [0, 1]
-    solver.make_object(doc["polygons"], 0.0, holes=doc["holes"])  # type: ignore[call-arg]  # valid: no error
+    with pytest.raises(solver.InvalidObjectError, match="island") as info:  # not supported by the solver
+        solver.make_object(doc["polygons"], 0.0, holes=doc["holes"])
+    assert info.value.polygon is not None
