@@ -21,7 +21,7 @@ import numpy as np
 from .cages import CageGroups, CageTable, Kind, canonical_grasps, form_cages, offer_grasp
 from .geometry import CagingObject
 from .predicates import EdgeGrid, point_segment_distance, segment_segment_distance
-from .propagate import bottleneck
+from .propagate import bottleneck_pairs
 from .triangulate import RAY, ConvexPartition, partition_free_space
 
 __all__ = ["ConvexSqueeze"]
@@ -66,22 +66,20 @@ class ConvexSqueeze:
         if progress:
             progress(0.15, "convex partition")
         t0 = time.perf_counter()
-        a, b, cost = _transitions(part.boundaries, part.boundary_cells, part.elements, part.cell_start)
+        cost, extreme = _transitions_and_minima(part)
         n_pieces = r * (r + 1) // 2
         init = np.full(n_pieces, np.inf)
         diag = np.arange(r)
         init[_tri(diag, diag, r)] = 0.0
-        timings["convex_transitions"] = time.perf_counter() - t0
+        timings["convex_transitions"] = time.perf_counter() - t0  # with the piece minima, in one pass
         if progress:
             progress(0.5, "transitions")
         t0 = time.perf_counter()
-        delta, root = bottleneck(n_pieces, a, b, cost, init, obj.tol)
+        delta, root = bottleneck_pairs(part.boundary_cells[:, 0], part.boundary_cells[:, 1], r, cost, init, obj.tol)
+        del cost, init
         timings["convex_propagate"] = time.perf_counter() - t0
         if progress:
             progress(0.8, "propagation")
-        t0 = time.perf_counter()
-        extreme = _cell_pair_distances(part.elements, part.cell_start)
-        timings["convex_piece_minima"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         groups = form_cages(delta, root, extreme, squeeze=True, tol=obj.tol)
         u, v = _least_grasps(part, groups, extreme, obj.tol)
@@ -245,6 +243,7 @@ def _element_distance(e, f):
 
 @nb.njit(cache=True, parallel=True)
 def _transition_costs(boundaries, elements, cell_start):
+    """dist(s, C) for every boundary s (rows of ``boundaries``) and every cell C, as (B, r)."""
     nb_, r = boundaries.shape[0], cell_start.shape[0] - 1
     cost = np.empty((nb_, r), dtype=np.float64)
     for k in nb.prange(nb_):
@@ -259,32 +258,83 @@ def _transition_costs(boundaries, elements, cell_start):
     return cost
 
 
-def _transitions(boundaries, boundary_cells, elements, cell_start):
-    """Transitions {(A, C), (B, C)} for every shared boundary s of cells A, B and every cell C, cost dist(s, C)."""
-    r = len(cell_start) - 1
-    cost = _transition_costs(boundaries, elements, cell_start)
-    C = np.arange(r)[None, :]
-    A = boundary_cells[:, :1]
-    B = boundary_cells[:, 1:]
-    a = _tri(np.minimum(A, C), np.maximum(A, C), r).ravel()
-    b = _tri(np.minimum(B, C), np.maximum(B, C), r).ravel()
-    return a, b, cost.ravel()
+@nb.njit(cache=True)
+def _boundary_elements(boundaries, boundary_cells, elements, cell_start, elem_bnd):
+    """Mark in ``elem_bnd`` the element of one of its two cells that is each boundary row itself (bit for bit);
+    returns the number of boundaries without one."""
+    missing = 0
+    for k in range(boundaries.shape[0]):
+        found = False
+        for side in range(2):
+            c = boundary_cells[k, side]
+            for m in range(cell_start[c], cell_start[c + 1]):
+                if elem_bnd[m] < 0 and np.all(elements[m] == boundaries[k]):
+                    elem_bnd[m] = k
+                    found = True
+                    break
+            if found:
+                break
+        if not found:
+            missing += 1
+    return missing
+
+
+@nb.njit(cache=True)
+def _pair_row(i, r, elements, cell_start, elem_bnd, cost, extreme, acc):
+    """Row i of :func:`_pair_distances`: cells j >= i."""
+    base = i * r - (i * (i - 1)) // 2
+    for j in range(i, r):
+        j0, j1 = cell_start[j], cell_start[j + 1]
+        for q in range(j0, j1):
+            acc[q - j0] = math.inf
+        d = math.inf
+        for p in range(cell_start[i], cell_start[i + 1]):
+            dp = math.inf
+            for q in range(j0, j1):
+                x = _element_distance(elements[p], elements[q])
+                dp = min(dp, x)
+                acc[q - j0] = min(acc[q - j0], x)
+            d = min(d, dp)
+            if elem_bnd[p] >= 0:
+                cost[elem_bnd[p], j] = dp
+        for q in range(j0, j1):
+            if elem_bnd[q] >= 0:
+                cost[elem_bnd[q], i] = acc[q - j0]
+        extreme[base + j - i] = 0.0 if j == i else d
 
 
 @nb.njit(cache=True, parallel=True)
-def _cell_pair_distances(elements, cell_start):
-    """Least separation of every piece: the distance between its two cells (0 on the diagonal)."""
+def _pair_distances(elements, cell_start, elem_bnd, cost, extreme):
+    """One pass over the cell pairs {i, j}: the least separation of each piece (``extreme``, 0 on the diagonal)
+    and dist(s, C) of every boundary s to every cell C (``cost[k, C]``, for the boundaries marked in
+    ``elem_bnd``), from the same element distances (the distance is symmetric, bit for bit)."""
     r = cell_start.shape[0] - 1
-    out = np.zeros(r * (r + 1) // 2, dtype=np.float64)
-    for i in nb.prange(r):
-        base = i * r - (i * (i - 1)) // 2
-        for j in range(i + 1, r):
-            d = math.inf
-            for p in range(cell_start[i], cell_start[i + 1]):
-                for q in range(cell_start[j], cell_start[j + 1]):
-                    d = min(d, _element_distance(elements[p], elements[q]))
-            out[base + j - i] = d
-    return out
+    width = 1
+    for c in range(r):
+        width = max(width, cell_start[c + 1] - cell_start[c])
+    half = (r + 1) // 2
+    for h in nb.prange(half):  # rows h and r-1-h together: equal work per iteration
+        acc = np.empty(width, dtype=np.float64)
+        _pair_row(h, r, elements, cell_start, elem_bnd, cost, extreme, acc)
+        if r - 1 - h != h:
+            _pair_row(r - 1 - h, r, elements, cell_start, elem_bnd, cost, extreme, acc)
+
+
+def _transitions_and_minima(part: ConvexPartition) -> tuple[np.ndarray, np.ndarray]:
+    """The transitions' costs dist(s, C) as (boundaries, cells) and the least separation of every piece.
+
+    A transition {(A, C), (B, C)} crosses the shared boundary s of cells A and B at cost dist(s, C); s is an
+    element of A (or B), so both come from the distances between the elements of every cell pair."""
+    r = part.n_cells
+    elem_bnd = np.full(len(part.elements), -1, dtype=np.int64)
+    missing = _boundary_elements(part.boundaries, part.boundary_cells, part.elements, part.cell_start, elem_bnd)
+    cost = np.empty((len(part.boundaries), r), dtype=np.float64)
+    extreme = np.empty(r * (r + 1) // 2, dtype=np.float64)
+    _pair_distances(part.elements, part.cell_start, elem_bnd, cost, extreme)
+    if missing:  # a boundary that is no cell's element row (never in practice): its costs directly
+        rows = np.setdiff1d(np.arange(len(part.boundaries)), elem_bnd[elem_bnd >= 0])
+        cost[rows] = _transition_costs(np.ascontiguousarray(part.boundaries[rows]), part.elements, part.cell_start)
+    return cost, extreme
 
 
 @nb.njit(cache=True)
