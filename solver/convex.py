@@ -20,7 +20,7 @@ import numpy as np
 
 from .cages import CageGroups, CageTable, Kind, canonical_grasps, form_cages, offer_grasp
 from .geometry import CagingObject
-from .predicates import EdgeGrid, point_segment_distance, segment_segment_distance
+from .predicates import EdgeGrid, _segments_cross, point_segment_distance, segment_segment_distance
 from .propagate import bottleneck_pairs
 from .triangulate import RAY, ConvexPartition, partition_free_space
 
@@ -280,44 +280,95 @@ def _boundary_elements(boundaries, boundary_cells, elements, cell_start, elem_bn
 
 
 @nb.njit(cache=True)
-def _pair_row(i, r, elements, cell_start, elem_bnd, cost, extreme, acc):
+def _is_ring(elements, cell_start, c):
+    """Are cell c's elements segments that close up end to start, bit for bit (every cell but the wedges)?"""
+    c0, c1 = cell_start[c], cell_start[c + 1]
+    for p in range(c0, c1):
+        q = p + 1 if p + 1 < c1 else c0
+        e = elements[p]
+        if e[4] == RAY or e[2] != elements[q, 0] or e[3] != elements[q, 1]:
+            return False
+    return True
+
+
+@nb.njit(cache=True)
+def _ring_distances(elements, i0, i1, j0, j1, ps, sp, dist):
+    """dist[p, q] = the distance between segments i0 + p and j0 + q of two rings of segments, bit for bit
+    :func:`segment_segment_distance`, with each vertex-to-segment distance computed once, not twice."""
+    m, k = i1 - i0, j1 - j0
+    for p in range(m):
+        ax, ay = elements[i0 + p, 0], elements[i0 + p, 1]
+        for q in range(k):
+            f = elements[j0 + q]
+            ps[p, q] = point_segment_distance(ax, ay, f[0], f[1], f[2], f[3])
+    for q in range(k):
+        bx, by = elements[j0 + q, 0], elements[j0 + q, 1]
+        for p in range(m):
+            e = elements[i0 + p]
+            sp[q, p] = point_segment_distance(bx, by, e[0], e[1], e[2], e[3])
+    for p in range(m):
+        p1 = p + 1 if p + 1 < m else 0
+        e = elements[i0 + p]
+        for q in range(k):
+            q1 = q + 1 if q + 1 < k else 0
+            f = elements[j0 + q]
+            if _segments_cross(e[0], e[1], e[2], e[3], f[0], f[1], f[2], f[3]):
+                dist[p, q] = 0.0
+            else:
+                dist[p, q] = min(min(ps[p, q], ps[p1, q]), min(sp[q, p], sp[q1, p]))
+
+
+@nb.njit(cache=True)
+def _pair_row(i, r, elements, cell_start, ring, elem_bnd, cost, extreme, ps, sp, dist):
     """Row i of :func:`_pair_distances`: cells j >= i."""
     base = i * r - (i * (i - 1)) // 2
+    i0, i1 = cell_start[i], cell_start[i + 1]
     for j in range(i, r):
         j0, j1 = cell_start[j], cell_start[j + 1]
-        for q in range(j0, j1):
-            acc[q - j0] = math.inf
+        if ring[i] and ring[j]:
+            _ring_distances(elements, i0, i1, j0, j1, ps, sp, dist)
+        else:
+            for p in range(i0, i1):
+                for q in range(j0, j1):
+                    dist[p - i0, q - j0] = _element_distance(elements[p], elements[q])
         d = math.inf
-        for p in range(cell_start[i], cell_start[i + 1]):
+        for p in range(i1 - i0):
             dp = math.inf
-            for q in range(j0, j1):
-                x = _element_distance(elements[p], elements[q])
-                dp = min(dp, x)
-                acc[q - j0] = min(acc[q - j0], x)
+            for q in range(j1 - j0):
+                dp = min(dp, dist[p, q])
             d = min(d, dp)
-            if elem_bnd[p] >= 0:
-                cost[elem_bnd[p], j] = dp
-        for q in range(j0, j1):
-            if elem_bnd[q] >= 0:
-                cost[elem_bnd[q], i] = acc[q - j0]
+            if elem_bnd[i0 + p] >= 0:
+                cost[elem_bnd[i0 + p], j] = dp
+        for q in range(j1 - j0):
+            if elem_bnd[j0 + q] >= 0:
+                dq = math.inf
+                for p in range(i1 - i0):
+                    dq = min(dq, dist[p, q])
+                cost[elem_bnd[j0 + q], i] = dq
         extreme[base + j - i] = 0.0 if j == i else d
 
 
 @nb.njit(cache=True, parallel=True)
-def _pair_distances(elements, cell_start, elem_bnd, cost, extreme):
+def _pair_distances(elements, cell_start, elem_bnd, chunks, cost, extreme):
     """One pass over the cell pairs {i, j}: the least separation of each piece (``extreme``, 0 on the diagonal)
     and dist(s, C) of every boundary s to every cell C (``cost[k, C]``, for the boundaries marked in
-    ``elem_bnd``), from the same element distances (the distance is symmetric, bit for bit)."""
+    ``elem_bnd``), from the same element distances (the distance is symmetric, bit for bit). Rows are dealt
+    to ``chunks`` parallel chunks, each with its own scratch."""
     r = cell_start.shape[0] - 1
     width = 1
+    ring = np.empty(r, dtype=np.bool_)
     for c in range(r):
         width = max(width, cell_start[c + 1] - cell_start[c])
+        ring[c] = _is_ring(elements, cell_start, c)
     half = (r + 1) // 2
-    for h in nb.prange(half):  # rows h and r-1-h together: equal work per iteration
-        acc = np.empty(width, dtype=np.float64)
-        _pair_row(h, r, elements, cell_start, elem_bnd, cost, extreme, acc)
-        if r - 1 - h != h:
-            _pair_row(r - 1 - h, r, elements, cell_start, elem_bnd, cost, extreme, acc)
+    for t in nb.prange(chunks):  # scratch per chunk; rows h and r-1-h together: equal work per row pair
+        ps = np.empty((width, width), dtype=np.float64)
+        sp = np.empty((width, width), dtype=np.float64)
+        dist = np.empty((width, width), dtype=np.float64)
+        for h in range(t, half, chunks):
+            _pair_row(h, r, elements, cell_start, ring, elem_bnd, cost, extreme, ps, sp, dist)
+            if r - 1 - h != h:
+                _pair_row(r - 1 - h, r, elements, cell_start, ring, elem_bnd, cost, extreme, ps, sp, dist)
 
 
 def _transitions_and_minima(part: ConvexPartition) -> tuple[np.ndarray, np.ndarray]:
@@ -330,7 +381,7 @@ def _transitions_and_minima(part: ConvexPartition) -> tuple[np.ndarray, np.ndarr
     missing = _boundary_elements(part.boundaries, part.boundary_cells, part.elements, part.cell_start, elem_bnd)
     cost = np.empty((len(part.boundaries), r), dtype=np.float64)
     extreme = np.empty(r * (r + 1) // 2, dtype=np.float64)
-    _pair_distances(part.elements, part.cell_start, elem_bnd, cost, extreme)
+    _pair_distances(part.elements, part.cell_start, elem_bnd, 4 * nb.get_num_threads(), cost, extreme)
     if missing:  # a boundary that is no cell's element row (never in practice): its costs directly
         rows = np.setdiff1d(np.arange(len(part.boundaries)), elem_bnd[elem_bnd >= 0])
         cost[rows] = _transition_costs(np.ascontiguousarray(part.boundaries[rows]), part.elements, part.cell_start)
