@@ -138,7 +138,7 @@ def tie_ranks(x: np.ndarray, eps: float) -> np.ndarray:
     to the object's tolerance are ties broken by the next key, whatever rounding path produced them.
     """
     x = np.asarray(x, dtype=np.float64)
-    order = np.argsort(x, kind="stable")
+    order = np.argsort(x)  # the ranks depend on the sorted values only: no need for a stable sort
     xs = x[order]
     new = np.empty(len(xs), dtype=np.bool_)
     if len(xs):
@@ -594,7 +594,7 @@ def form_cages(
         z = np.zeros(0, dtype=np.int64)
         return CageGroups(squeeze, len(delta), np.zeros(0), z, np.zeros(1, dtype=np.int64), z)
     ext = extreme[members] if squeeze else -extreme[members]
-    order = np.lexsort((members, ext, root[members]))  # by root, then best extreme first
+    order = np.lexsort((ext, root[members]))  # by root, then best extreme first, then index (members ascend)
     members = members[order]
     r = root[members]
     first = np.flatnonzero(np.r_[True, r[1:] != r[:-1]])

@@ -319,18 +319,37 @@ def _ring_distances(elements, i0, i1, j0, j1, ps, sp, dist):
 
 
 @nb.njit(cache=True)
+def _block_distances(elements, cell_start, ring, i, j, ps, sp, dist):
+    """dist[p, q]: the distance between the p-th element of cell i and the q-th of cell j."""
+    i0, i1, j0, j1 = cell_start[i], cell_start[i + 1], cell_start[j], cell_start[j + 1]
+    if ring[i] and ring[j]:
+        _ring_distances(elements, i0, i1, j0, j1, ps, sp, dist)
+    else:
+        for p in range(i0, i1):
+            for q in range(j0, j1):
+                dist[p - i0, q - j0] = _element_distance(elements[p], elements[q])
+
+
+@nb.njit(cache=True)
+def _rings(elements, cell_start):
+    """Per cell: :func:`_is_ring`, and the largest number of elements of a cell."""
+    r = cell_start.shape[0] - 1
+    ring = np.empty(r, dtype=np.bool_)
+    width = 1
+    for c in range(r):
+        width = max(width, cell_start[c + 1] - cell_start[c])
+        ring[c] = _is_ring(elements, cell_start, c)
+    return ring, width
+
+
+@nb.njit(cache=True)
 def _pair_row(i, r, elements, cell_start, ring, elem_bnd, cost, extreme, ps, sp, dist):
     """Row i of :func:`_pair_distances`: cells j >= i."""
     base = i * r - (i * (i - 1)) // 2
     i0, i1 = cell_start[i], cell_start[i + 1]
     for j in range(i, r):
         j0, j1 = cell_start[j], cell_start[j + 1]
-        if ring[i] and ring[j]:
-            _ring_distances(elements, i0, i1, j0, j1, ps, sp, dist)
-        else:
-            for p in range(i0, i1):
-                for q in range(j0, j1):
-                    dist[p - i0, q - j0] = _element_distance(elements[p], elements[q])
+        _block_distances(elements, cell_start, ring, i, j, ps, sp, dist)
         d = math.inf
         for p in range(i1 - i0):
             dp = math.inf
@@ -355,11 +374,7 @@ def _pair_distances(elements, cell_start, elem_bnd, chunks, cost, extreme):
     ``elem_bnd``), from the same element distances (the distance is symmetric, bit for bit). Rows are dealt
     to ``chunks`` parallel chunks, each with its own scratch."""
     r = cell_start.shape[0] - 1
-    width = 1
-    ring = np.empty(r, dtype=np.bool_)
-    for c in range(r):
-        width = max(width, cell_start[c + 1] - cell_start[c])
-        ring[c] = _is_ring(elements, cell_start, c)
+    ring, width = _rings(elements, cell_start)
     half = (r + 1) // 2
     for t in nb.prange(chunks):  # scratch per chunk; rows h and r-1-h together: equal work per row pair
         ps = np.empty((width, width), dtype=np.float64)
@@ -422,13 +437,20 @@ def _offer_endpoint_pairs(e, f, thr, tol, out, k):
 
 
 @nb.njit(cache=True, parallel=True)
-def _least_pairs(elements, cell_start, I, J, thr, tol, out):
+def _least_pairs(elements, cell_start, I, J, thr, tol, chunks, out):
     """Per piece (cells I[k], J[k]): the least closest-pair candidate within thr[k] (rows of ``out``, zeroed)."""
-    for k in nb.prange(I.shape[0]):
-        for p in range(cell_start[I[k]], cell_start[I[k] + 1]):
-            for q in range(cell_start[J[k]], cell_start[J[k] + 1]):
-                if _element_distance(elements[p], elements[q]) <= thr[k]:
-                    _offer_endpoint_pairs(elements[p], elements[q], thr[k], tol, out, k)
+    ring, width = _rings(elements, cell_start)
+    for t in nb.prange(chunks):  # scratch per chunk
+        ps = np.empty((width, width), dtype=np.float64)
+        sp = np.empty((width, width), dtype=np.float64)
+        dist = np.empty((width, width), dtype=np.float64)
+        for k in range(t, I.shape[0], chunks):
+            i, j = I[k], J[k]
+            _block_distances(elements, cell_start, ring, i, j, ps, sp, dist)
+            for p in range(cell_start[i], cell_start[i + 1]):
+                for q in range(cell_start[j], cell_start[j + 1]):
+                    if dist[p - cell_start[i], q - cell_start[j]] <= thr[k]:
+                        _offer_endpoint_pairs(elements[p], elements[q], thr[k], tol, out, k)
 
 
 def _least_grasps(
@@ -441,7 +463,8 @@ def _least_grasps(
     out = np.zeros((len(pieces), 5))
     if len(pieces):
         thr = extreme[groups.best][group] + tol
-        _least_pairs(part.elements, part.cell_start, cells[:, 0].copy(), cells[:, 1].copy(), thr, tol, out)
+        I, J = cells[:, 0].copy(), cells[:, 1].copy()
+        _least_pairs(part.elements, part.cell_start, I, J, thr, tol, 4 * nb.get_num_threads(), out)
     found = out[:, 4] > 0
     return canonical_grasps(group[found], out[found, :2], out[found, 2:4], len(groups), tol)
 
