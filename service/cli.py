@@ -16,6 +16,7 @@ import argparse
 import dataclasses
 import json
 import logging
+import math
 import os
 import shutil
 import signal
@@ -102,20 +103,54 @@ _MESH_SUFFIXES = (".stl", ".obj", ".ply", ".glb", ".gltf")
 def _load(path: str) -> Any:
     """The object of ``OBJECT``: polygons (an ``ObjectIn``) or a mesh (a ``solver.Mesh``), validated."""
     import solver
-    from service.schemas import MeshIn, ObjectIn
 
     try:
         if Path(path).suffix.lower() in _MESH_SUFFIXES:
             return solver.load_mesh(path)
         doc = _read_json(path)
         if isinstance(doc, dict) and "mesh" in doc:
+            from service.schemas import MeshIn
+
             _validated(MeshIn, doc, path)
             return solver.mesh_from_json(doc)
     except OSError as exc:
         raise CommandError(f"cannot read {path}: {exc.strerror or exc}") from None
     except solver.CagingError as exc:
         raise CommandError(f"{path}: {exc}") from None
+    plain = _plain_object(doc)
+    if plain is not None:
+        return plain
+    from service.schemas import ObjectIn
+
     return _validated(ObjectIn, doc, path)
+
+
+def _is_mesh(obj: Any) -> bool:
+    """Is ``obj`` a ``solver.Mesh`` (without importing the 3D code when no mesh was loaded)?"""
+    mesh = sys.modules.get("solver.mesh")
+    return mesh is not None and isinstance(obj, mesh.Mesh)
+
+
+def _finite(x: Any) -> bool:
+    return type(x) in (int, float) and math.isfinite(x)
+
+
+def _plain_object(doc: Any) -> Any:
+    """A document that ``ObjectIn`` surely accepts, as an object with ``polygons`` and ``finger_radius``, without
+    importing pydantic (a solve should start fast); None for anything else, which ``ObjectIn`` then validates
+    and names the problem of."""
+    if not isinstance(doc, dict) or not set(doc) <= {"polygons", "finger_radius"}:
+        return None
+    polygons, radius = doc.get("polygons"), doc.get("finger_radius", 0.0)
+    if not (_finite(radius) and radius >= 0 and isinstance(polygons, list) and polygons):
+        return None
+    for poly in polygons:
+        if not isinstance(poly, list) or len(poly) < 3:
+            return None
+        for p in poly:
+            if not (isinstance(p, list) and len(p) == 2 and _finite(p[0]) and _finite(p[1])):
+                return None
+    return argparse.Namespace(polygons=polygons, finger_radius=float(radius))
 
 
 def _analyze(args: argparse.Namespace, *, maximal: bool, minimal: bool, obj: Any = None) -> Any:
@@ -124,7 +159,7 @@ def _analyze(args: argparse.Namespace, *, maximal: bool, minimal: bool, obj: Any
     import solver
 
     obj = _load(args.object) if obj is None else obj
-    mesh = isinstance(obj, solver.Mesh)
+    mesh = _is_mesh(obj)
     if mesh and args.method != "convex":
         raise CommandError(f"{args.object}: a mesh is analysed by convex cells only (--method convex)")
     progress, close = _progress()
@@ -292,7 +327,7 @@ def _run_query(args: argparse.Namespace) -> int:
     from service.serialize import results_json
 
     obj = _load(args.object)
-    configs = _configurations(args.configs, 3 if isinstance(obj, solver.Mesh) else 2)  # bad input: before the work
+    configs = _configurations(args.configs, 3 if _is_mesh(obj) else 2)  # bad input: before the work
     analysis = _analyze(args, maximal=True, minimal=True, obj=obj)
     try:
         result = analysis.query(configs)
@@ -362,7 +397,7 @@ def _run_render(args: argparse.Namespace) -> int:
     from solver.render import render_svg
 
     obj = _load(args.object)
-    if isinstance(obj, solver.Mesh):
+    if _is_mesh(obj):
         return _run_render_mesh(args, obj)
     if (args.output or "").lower().endswith(".glb"):
         raise CommandError(f"{args.object}: polygons are drawn as SVG: write an .svg file, not {args.output}")
@@ -525,8 +560,9 @@ COMMANDS: list[Command] = [
     Command("query", "answer caging queries for finger configurations", _add_query, _run_query),
     Command("serve", "run the HTTP API (and, in the embedded mode, a worker)", _add_serve, _run_serve),
     Command("worker", "run job workers (scale-out mode: as many as needed)", _add_worker, _run_worker),
-    Command("render", "draw an object's cages (and a caging region): SVG, or a mesh's glTF scene", _add_render,
-            _run_render),
+    Command(
+        "render", "draw an object's cages (and a caging region): SVG, or a mesh's glTF scene", _add_render, _run_render
+    ),
 ]
 
 

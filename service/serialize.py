@@ -15,10 +15,8 @@ from typing import Any
 
 import numpy as np
 import orjson
-from pydantic import ValidationError
 
 from service.errors import ApiError, validation_error
-from service.schemas import MeshQueryIn, QueryIn
 
 __all__ = [
     "CHUNK_ROWS",
@@ -163,6 +161,10 @@ def parse_configurations(body: bytes, max_batch: int, dim: int = 2) -> np.ndarra
     dimension: ``configurations[i][j]``), non-finite numbers, and a batch larger than ``max_batch`` (the limit
     is named in the body).
     """
+    from pydantic import ValidationError  # here, not at the top: `caging solve` writes cages without pydantic
+
+    from service.schemas import MeshQueryIn, QueryIn
+
     model = MeshQueryIn if dim == 3 else QueryIn
     try:
         batch = model.model_validate_json(body)

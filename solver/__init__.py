@@ -20,8 +20,6 @@ from .errors import (
     UnsupportedError,
 )
 from .geometry import DEFAULT_MAX_VERTICES, CagingObject, make_object
-from .region import CagingRegion, RegionPiece, caging_region, default_bounds
-from .render import render_svg
 
 __all__ = [
     "FORMAT_VERSION",
@@ -69,6 +67,12 @@ __all__ = [
 ]
 
 _LAZY = {
+    # caging regions and pictures (shapely geometry): loaded on first use too, so that a solve imports neither
+    "CagingRegion": "solver.region",
+    "RegionPiece": "solver.region",
+    "caging_region": "solver.region",
+    "default_bounds": "solver.region",
+    "render_svg": "solver.render",
     "Mesh": "solver.mesh",
     "make_mesh": "solver.mesh",
     "load_mesh": "solver.mesh",

@@ -140,3 +140,26 @@ def test_commands_are_listed_in_one_place() -> None:
     assert [c.name for c in COMMANDS][:4] == ["solve", "query", "serve", "worker"]
     help_text = build_parser().format_help()
     assert all(c.name in help_text for c in COMMANDS)
+
+
+def test_solve_imports_only_what_it_needs(bottle: Path, tmp_path: Path) -> None:
+    """`caging solve` starts fast: no web framework, no pydantic, no pictures or 3D, and the same answer as the
+    validated path (a document that the fast check leaves alone is validated by the schema)."""
+    code = (
+        "import sys; from service.cli import main; rc = main(sys.argv[1:]); "
+        "heavy = {'pydantic', 'fastapi', 'huey', 'httpx', 'uvicorn', 'solver.region', 'solver.render', "
+        "'solver.mesh', 'trimesh'} & set(sys.modules); print(sorted(heavy)); sys.exit(rc)"
+    )
+    out = tmp_path / "out.json"
+    proc = subprocess.run(
+        [sys.executable, "-c", code, "solve", str(bottle), "-o", str(out)], cwd=REPO, capture_output=True, text=True,
+        timeout=120,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "[]"
+    doc = json.loads(out.read_text())
+    assert len(doc["maximal_cages"]) == len(solver.analyze(BOTTLE).maximal_cages) > 0
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"polygons": [[[0, 0], [1, 0], [0, True]]]}))
+    proc = caging("solve", str(bad))
+    assert proc.returncode == 2 and "polygons" in proc.stderr
