@@ -76,7 +76,7 @@ class ConvexSqueeze:
             progress(0.5, "transitions")
         t0 = time.perf_counter()
         delta, root = bottleneck_pairs(part.boundary_cells[:, 0], part.boundary_cells[:, 1], r, cost, init, obj.tol)
-        del cost, init
+        del cost, init  # init is delta, updated in place
         timings["convex_propagate"] = time.perf_counter() - t0
         if progress:
             progress(0.8, "propagation")

@@ -67,27 +67,34 @@ def bottleneck_sorted(
 
 
 def bottleneck_pairs(
-    a: np.ndarray, b: np.ndarray, n_cells: int, cost: np.ndarray, init: np.ndarray, tol: float = 0.0
+    a: np.ndarray, b: np.ndarray, n_cells: int, cost: np.ndarray, delta: np.ndarray, tol: float = 0.0
 ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`bottleneck` on a graph of unordered pairs of cells, its transitions given implicitly.
 
     Nodes are the pairs {i, j} of ``n_cells`` cells, numbered ``i * r - i (i - 1) / 2 + (j - i)`` for i <= j;
     the transition (k, c) joins {a[k], c} and {b[k], c} at ``cost[k, c]`` (``cost`` of shape (len(a), r)).
     No endpoint arrays are built: the convex-cell piece graph has one transition per shared boundary and cell.
+    ``delta`` (float64, the initial values) is updated in place, as in :func:`bottleneck_csr`.
     """
     flat = np.ascontiguousarray(cost, dtype=np.float64).reshape(-1)
-    delta = np.ascontiguousarray(init, dtype=np.float64).copy()
     a = np.ascontiguousarray(a, dtype=np.int64)
     b = np.ascontiguousarray(b, dtype=np.int64)
-    return _sorted(np.argsort(flat), a, b, n_cells, flat, delta, tol)
+    parent = np.arange(len(delta), dtype=np.int32 if len(delta) < 2**31 else np.int64)
+    order = np.argsort(flat)
+    _kruskal(order, a, b, n_cells, flat, delta, parent)
+    del order  # the largest array of the propagation: gone before the cage pass
+    return _roots(a, b, n_cells, flat, delta, parent, tol)
 
 
 def _sorted(order, a, b, r, cost, delta, tol):
     n = len(delta)
-    idx = np.int32 if n < 2**31 else np.int64
-    parent = np.arange(n, dtype=idx)
+    parent = np.arange(n, dtype=np.int32 if n < 2**31 else np.int64)
     _kruskal(order, a, b, r, cost, delta, parent)
-    parent[:] = np.arange(n, dtype=idx)
+    return _roots(a, b, r, cost, delta, parent, tol)
+
+
+def _roots(a, b, r, cost, delta, parent, tol):
+    parent[:] = np.arange(len(parent), dtype=parent.dtype)
     _cage_roots(a, b, r, cost, delta, parent, tol)
     _flatten(parent)
     return delta, parent.astype(np.int64, copy=False)

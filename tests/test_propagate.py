@@ -55,7 +55,7 @@ def test_pair_graph_equals_explicit_graph(seed: int) -> None:
     b = tri(cb[:, None], C).ravel()
     init = np.full(n, np.inf)
     init[tri(np.arange(r), np.arange(r))] = 0.0
-    d1, r1 = bottleneck_pairs(ca, cb, r, cost, init, 0.5)
+    d1, r1 = bottleneck_pairs(ca, cb, r, cost, init.copy(), 0.5)
     d2, r2 = bottleneck_dijkstra(n, a, b, cost.ravel(), init, 0.5)
     np.testing.assert_array_equal(d1, d2)
     np.testing.assert_array_equal(r1, r2)
