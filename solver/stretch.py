@@ -517,6 +517,41 @@ class VertexPairStretch:
         )  # fmt: skip
 
 
+@nb.njit(cache=True)
+def _caging_pairs(V, n, tol, node_of, node_d):
+    """The vertex pairs p < q (states in increasing order) whose separation exceeds their node's finite δ⁻ by
+    more than tol, in one pass over the pairs: (state, p, q, separation, δ⁻)."""
+    size = 1024
+    cand = np.empty(size, dtype=np.int64)
+    P = np.empty(size, dtype=np.int64)
+    Q = np.empty(size, dtype=np.int64)
+    sep = np.empty(size, dtype=np.float64)
+    dl = np.empty(size, dtype=np.float64)
+    m = 0
+    for i in range(n):
+        for j in range(i + 1, n):
+            s = _pidx(i, j, n)
+            d = node_d[node_of[s]]
+            if not math.isfinite(d):
+                continue
+            w = _dist(V, i, j)
+            if w > d + tol:
+                if m == size:
+                    size *= 2
+                    cand, P, Q = _grown(cand, size), _grown(P, size), _grown(Q, size)
+                    sep, dl = _grown(sep, size), _grown(dl, size)
+                cand[m], P[m], Q[m], sep[m], dl[m] = s, i, j, w, d
+                m += 1
+    return cand[:m].copy(), P[:m].copy(), Q[:m].copy(), sep[:m].copy(), dl[:m].copy()
+
+
+@nb.njit(cache=True)
+def _grown(a, size):
+    out = np.empty(size, dtype=a.dtype)
+    out[: a.shape[0]] = a
+    return out
+
+
 def _cages(
     V: np.ndarray, n: int, tol: float, node_of: np.ndarray, node_d: np.ndarray, dsu: np.ndarray
 ) -> tuple[np.ndarray, CageTable]:
@@ -524,15 +559,7 @@ def _cages(
     disjoint-set root of their node; the grasp is the member pair of greatest separation. Pieces are vertex
     index pairs p <= q (v₀, which would be -1, is never in a cage)."""
     node_cage = np.full(len(node_d), -1, dtype=np.int32)
-    open_node = np.isfinite(node_d)
-    cand = np.flatnonzero(open_node[node_of])
-    p, q = pair_of_index(cand, n)
-    real = (q < n) & (p < q)
-    cand, p, q = cand[real], p[real], q[real]
-    sep = _pair_dist(V, p, q)
-    delta = node_d[node_of[cand]]
-    keep = sep > delta + tol
-    cand, p, q, sep, delta = cand[keep], p[keep], q[keep], sep[keep], delta[keep]
+    cand, p, q, sep, delta = _caging_pairs(V, n, tol, node_of, node_d)
     nodes = node_of[cand]
     groups = form_cages(delta, dsu[nodes], sep, squeeze=False, tol=tol)
     best, members = groups.best, groups.members
