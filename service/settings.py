@@ -34,7 +34,7 @@ class Settings(BaseSettings):
     query_threads: int = Field(default=1, ge=1)
     compute_threads: int | None = Field(default=None, ge=1)
     method: Literal["convex", "edges"] = "convex"
-    max_vertices: int = Field(default=5_000, ge=3)  # the largest size benchmarked to fit (bench_solver: 1.8 GB)
+    max_vertices: int = Field(default=10_000, ge=3)  # the largest size measured to fit: 4.9 GB peak (cage-rich star)
     max_polygons: int = Field(default=1_000, ge=1)
     max_body_bytes: int = Field(default=16 * 1024 * 1024, ge=1024)
     max_object_bytes: int | None = Field(default=None, ge=1024)  # upload bodies; default from max_vertices
