@@ -528,7 +528,7 @@ def canonical_grasps(
         return grasp_u, grasp_v  # one candidate per cage (the usual case): nothing to choose
     u, v, ru, rv = _canonical(np.asarray(grasp_u, dtype=np.float64), np.asarray(grasp_v, dtype=np.float64), tol)
     keys = [rv[:, k] for k in reversed(range(rv.shape[1]))] + [ru[:, k] for k in reversed(range(ru.shape[1]))]
-    order = np.lexsort([*keys, group])
+    order = np.lexsort(_packed([*keys, group]))
     g = group[order]
     first = order[np.r_[True, g[1:] != g[:-1]]] if len(g) else order
     if len(first) != n_groups:
@@ -556,7 +556,27 @@ def _rank(
         keys.append(ranks_u[:, k])
     keys.append(tie_ranks(-crit if squeeze else crit, tol))
     keys.append(tie_ranks(-margin, tol))
-    return np.lexsort(keys)
+    return np.lexsort(_packed(keys))
+
+
+def _packed(keys: list[np.ndarray]) -> list[np.ndarray]:
+    """``np.lexsort`` keys (non-negative integers, the last the primary) with neighbours merged into one int64
+    where their bits fit (the order of the rows is the same; each key fewer is one sorting pass fewer)."""
+    out: list[np.ndarray] = []
+    acc, used = None, 0
+    for k in reversed(keys):  # from the primary key down
+        k = np.asarray(k, dtype=np.int64)
+        bits = int(k.max()).bit_length() if len(k) else 0
+        if acc is not None and used + bits <= 62:
+            acc = (acc << bits) | k
+            used += bits
+        else:
+            if acc is not None:
+                out.append(acc)
+            acc, used = k.copy(), bits
+    if acc is not None:
+        out.append(acc)
+    return out[::-1]
 
 
 def form_cages(

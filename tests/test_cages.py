@@ -12,6 +12,8 @@ import sys
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from shapes import SHAPES, random_object, rotate, spiky_star
 
 import solver
@@ -202,3 +204,15 @@ def test_artifact_round_trip_is_columnar_and_constant_in_objects() -> None:
     small, large = _objects_made_by_loading(blob), _objects_made_by_loading(big_blob)
     assert abs(large - small) <= 16, (small, large)
     assert small < 2000
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1))
+def test_packed_sort_keys_keep_the_order(seed: int) -> None:
+    """Merging lexsort keys into fewer int64 keys orders the rows exactly as the keys themselves."""
+    from solver.cages import _packed
+
+    rng = np.random.default_rng(seed)
+    m = int(rng.integers(0, 300))
+    keys = [rng.integers(0, int(rng.choice([1, 2, 7, 2**20, 2**40])), m) for _ in range(int(rng.integers(1, 7)))]
+    np.testing.assert_array_equal(np.lexsort(_packed(keys)), np.lexsort(keys))
