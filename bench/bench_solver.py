@@ -33,10 +33,10 @@ n, method, maximal, minimal = {n}, {method!r}, {maximal}, {minimal}
 solver.analyze([random_polygon(40, 99, concavity=0.8)], method=method, maximal=maximal, minimal=minimal)
 P = [spiky_star(n)] if {family!r} == "spiky" else [random_polygon(n, 1, concavity=0.8)]
 base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-t = time.perf_counter()
+t, c = time.perf_counter(), time.process_time()
 res = solver.analyze(P, method=method, maximal=maximal, minimal=minimal)
-elapsed = time.perf_counter() - t
-out = dict(seconds=elapsed, rss_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+elapsed, cpu = time.perf_counter() - t, time.process_time() - c
+out = dict(seconds=elapsed, cpu_s=cpu, rss_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
            maximal=len(res.maximal_cages), minimal=len(res.minimal_cages))
 if {queries}:
     C = np.random.default_rng(2).uniform(-1.1, 1.1, (1_000_000, 2, 2))
@@ -74,8 +74,9 @@ def main() -> None:
         "stretch": ("convex", False, True),
         "both": ("convex", True, True),
     }
-    print("\n| n | work | seconds | growth per doubling of n | peak RSS MB | maximal cages | minimal cages |")
-    print("|---:|---|---:|---:|---:|---:|---:|")
+    # CPU seconds (all threads) beside the wall time: on a shared machine they compare better between runs
+    print("\n| n | work | seconds | CPU s | growth per doubling of n | peak RSS MB | maximal cages | minimal cages |")
+    print("|---:|---|---:|---:|---:|---:|---:|---:|")
     for label, (method, mx, mn) in runs.items():
         if label in args.skip:
             continue
@@ -83,12 +84,12 @@ def main() -> None:
         for n in args.sizes:
             r = run(n, method, mx, mn, family=args.family)
             if "error" in r:
-                print(f"| {n} | {label} | error: {r['error']} | | | | |")
+                print(f"| {n} | {label} | error: {r['error']} | | | | | |")
                 continue
             growth = f"{(r['seconds'] / prev) ** (1 / math.log2(n / prev_n)):.2f}x" if prev else ""
             prev, prev_n = max(r["seconds"], 1e-3), n
             print(
-                f"| {n} | {label} | {r['seconds']:.2f} | {growth} | {r['rss_mb']:.0f} "
+                f"| {n} | {label} | {r['seconds']:.2f} | {r['cpu_s']:.2f} | {growth} | {r['rss_mb']:.0f} "
                 f"| {r['maximal']} | {r['minimal']} |",
                 flush=True,
             )
