@@ -576,9 +576,20 @@ def build_parser(commands: Sequence[Command] = COMMANDS) -> argparse.ArgumentPar
     return parser
 
 
+def _require_service_extra() -> None:
+    """Raise ModuleNotFoundError for a missing module of the ``service`` extra — found, not imported, so that a
+    command imports only what it needs and still says up front which extra is missing."""
+    import importlib.util
+
+    for name in sorted(_SERVICE_MODULES):
+        if importlib.util.find_spec(name) is None:
+            raise ModuleNotFoundError(f"No module named {name!r}", name=name)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
+        _require_service_extra()
         return int(args.run(args))
     except CommandError as exc:
         print(f"caging {args.command}: error: {exc}", file=sys.stderr)
