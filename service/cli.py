@@ -18,6 +18,7 @@ import argparse
 import dataclasses
 import json
 import logging
+import math
 import os
 import shutil
 import signal
@@ -109,7 +110,6 @@ def _load(path: str, finger_radius: float | None = None) -> Any:
     is the extension's: ``.json`` (or ``-``, stdin), ``.geojson``, ``.wkt``, or a mesh file. ``finger_radius``
     (``--finger-radius``) must agree with a radius the file states."""
     import solver
-    from service.schemas import MeshIn, ObjectIn
 
     suffix = "" if path == "-" else Path(path).suffix.lower()
     if suffix not in _SUFFIXES and path != "-":
@@ -120,9 +120,9 @@ def _load(path: str, finger_radius: float | None = None) -> Any:
             if finger_radius is not None:
                 raise CommandError(no_radius)
             return solver.load_mesh(path)
-        from solver import formats
-
         if suffix in _GEO_SUFFIXES:
+            from solver import formats
+
             convert = formats.from_geojson if suffix == ".geojson" else formats.from_wkt
             doc = convert(Path(path).read_bytes(), finger_radius)
         else:
@@ -130,16 +130,53 @@ def _load(path: str, finger_radius: float | None = None) -> Any:
             if isinstance(doc, dict) and "mesh" in doc:
                 if finger_radius is not None:
                     raise CommandError(no_radius)
+                from service.schemas import MeshIn
+
                 _validated(MeshIn, doc, path)
                 return solver.mesh_from_json(doc)
             if isinstance(doc, dict) and finger_radius is not None:
+                from solver import formats
+
                 stated = [("the file's finger_radius", doc["finger_radius"])] if "finger_radius" in doc else []
                 doc = {**doc, "finger_radius": formats.resolve_finger_radius(finger_radius, stated, "JSON")}
     except OSError as exc:
         raise CommandError(f"cannot read {path}: {exc.strerror or exc}") from None
     except solver.CagingError as exc:
         raise CommandError(f"{path}: {exc}") from None
+    plain = _plain_object(doc)
+    if plain is not None:
+        return plain
+    from service.schemas import ObjectIn
+
     return _validated(ObjectIn, doc, path)
+
+
+def _is_mesh(obj: Any) -> bool:
+    """Is ``obj`` a ``solver.Mesh`` (without importing the 3D code when no mesh was loaded)?"""
+    mesh = sys.modules.get("solver.mesh")
+    return mesh is not None and isinstance(obj, mesh.Mesh)
+
+
+def _finite(x: Any) -> bool:
+    return type(x) in (int, float) and math.isfinite(x)
+
+
+def _plain_object(doc: Any) -> Any:
+    """A document that ``ObjectIn`` surely accepts, as an object with ``polygons``, ``finger_radius`` and no
+    ``holes``, without importing pydantic (a solve should start fast); None for anything else, which ``ObjectIn``
+    then validates and names the problem of."""
+    if not isinstance(doc, dict) or not set(doc) <= {"polygons", "finger_radius"}:
+        return None
+    polygons, radius = doc.get("polygons"), doc.get("finger_radius", 0.0)
+    if not (_finite(radius) and radius >= 0 and isinstance(polygons, list) and polygons):
+        return None
+    for poly in polygons:
+        if not isinstance(poly, list) or len(poly) < 3:
+            return None
+        for p in poly:
+            if not (isinstance(p, list) and len(p) == 2 and _finite(p[0]) and _finite(p[1])):
+                return None
+    return argparse.Namespace(polygons=polygons, finger_radius=float(radius), holes=None)
 
 
 def _analyze(args: argparse.Namespace, *, maximal: bool, minimal: bool, obj: Any = None) -> Any:
@@ -148,7 +185,7 @@ def _analyze(args: argparse.Namespace, *, maximal: bool, minimal: bool, obj: Any
     import solver
 
     obj = _load(args.object, getattr(args, "finger_radius", None)) if obj is None else obj  # commands without it
-    mesh = isinstance(obj, solver.Mesh)
+    mesh = _is_mesh(obj)
     if mesh and args.method != "convex":
         raise CommandError(f"{args.object}: a mesh is analysed by convex cells only (--method convex)")
     progress, close = _progress()
@@ -324,7 +361,7 @@ def _run_query(args: argparse.Namespace) -> int:
     from service.serialize import results_json
 
     obj = _load(args.object, args.finger_radius)
-    configs = _configurations(args.configs, 3 if isinstance(obj, solver.Mesh) else 2)  # bad input: before the work
+    configs = _configurations(args.configs, 3 if _is_mesh(obj) else 2)  # bad input: before the work
     analysis = _analyze(args, maximal=True, minimal=True, obj=obj)
     try:
         result = analysis.query(configs)
@@ -473,7 +510,7 @@ def _run_render(args: argparse.Namespace) -> int:
     from solver.render import DEFAULT_TOP, render_svg
 
     obj = _load(args.object, args.finger_radius)
-    if isinstance(obj, solver.Mesh):
+    if _is_mesh(obj):
         return _run_render_mesh(args, obj)
     if (args.output or "").lower().endswith(".glb"):
         raise CommandError(f"{args.object}: polygons are drawn as SVG: write an .svg file, not {args.output}")
@@ -691,9 +728,20 @@ def build_parser(commands: Sequence[Command] = COMMANDS) -> argparse.ArgumentPar
     return parser
 
 
+def _require_service_extra() -> None:
+    """Raise ModuleNotFoundError for a missing module of the ``service`` extra — found, not imported, so that a
+    command imports only what it needs and still says up front which extra is missing."""
+    import importlib.util
+
+    for name in sorted(_SERVICE_MODULES):
+        if importlib.util.find_spec(name) is None:
+            raise ModuleNotFoundError(f"No module named {name!r}", name=name)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
+        _require_service_extra()
         return int(args.run(args))
     except CommandError as exc:
         print(f"caging {args.command}: error: {exc}", file=sys.stderr)

@@ -22,10 +22,8 @@ from typing import Any
 
 import numpy as np
 import orjson
-from pydantic import ValidationError
 
 from service.errors import ApiError, validation_error
-from service.schemas import MeshQueryIn, MultiQueryIn, PathsIn, QueryIn
 
 __all__ = [
     "CHUNK_ROWS",
@@ -383,6 +381,8 @@ def _fast_array(value: Any, shape: tuple[int, int]) -> np.ndarray | None:
 
 
 def _validated(model: Any, body: bytes) -> Any:
+    from pydantic import ValidationError  # here, not at the top: `caging solve` writes cages without pydantic
+
     try:
         return model.model_validate_json(body)
     except ValidationError as exc:
@@ -416,6 +416,8 @@ def parse_configurations(body: bytes, max_batch: int, dim: int = 2) -> np.ndarra
             arr = _fast_array(doc["configurations"], (2, dim))
         del doc
     if arr is None:
+        from service.schemas import MeshQueryIn, QueryIn  # the models only where a body is not plain numbers
+
         batch = _validated(MeshQueryIn if dim == 3 else QueryIn, body)
         arr = np.asarray(batch.configurations, dtype=np.float64).reshape(-1, 2, dim)
     _batch_limit(len(arr), max_batch)
@@ -450,6 +452,8 @@ def _parse_object_queries(body: bytes, max_batch: int, max_objects: int) -> list
                 break
             out.append((item["object_id"], arr))
     if out is None:
+        from service.schemas import MultiQueryIn
+
         parsed = _validated(MultiQueryIn, body)
         out = [(o.object_id, _same_dimension(o.configurations)) for o in parsed.objects]
     if len(out) > max_objects:
@@ -512,6 +516,8 @@ def _parse_paths(body: bytes, max_paths: int, max_waypoints: int) -> tuple[np.nd
         _paths_limits(len(paths), int(sizes.sum()), max_paths, max_waypoints)
         W = _fast_array(list(itertools.chain.from_iterable(paths)), (2, 2))
     if W is None:
+        from service.schemas import PathsIn
+
         parsed = _validated(PathsIn, body)
         sizes = np.array([len(p) for p in parsed.paths], dtype=np.int64)
         _paths_limits(len(sizes), int(sizes.sum()), max_paths, max_waypoints)

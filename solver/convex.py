@@ -20,8 +20,8 @@ import numpy as np
 
 from .cages import CageGroups, CageTable, Kind, canonical_grasps, form_cages, offer_grasp
 from .geometry import CagingObject
-from .predicates import EdgeGrid, point_segment_distance, segment_segment_distance
-from .propagate import bottleneck
+from .predicates import EdgeGrid, _segments_cross, point_segment_distance, segment_segment_distance
+from .propagate import bottleneck_pairs
 from .triangulate import RAY, ConvexPartition, partition_free_space
 
 __all__ = ["ConvexSqueeze"]
@@ -66,22 +66,20 @@ class ConvexSqueeze:
         if progress:
             progress(0.15, "convex partition")
         t0 = time.perf_counter()
-        a, b, cost = _transitions(part.boundaries, part.boundary_cells, part.elements, part.cell_start)
+        cost, extreme = _transitions_and_minima(part)
         n_pieces = r * (r + 1) // 2
         init = np.full(n_pieces, np.inf)
         diag = np.arange(r)
         init[_tri(diag, diag, r)] = 0.0
-        timings["convex_transitions"] = time.perf_counter() - t0
+        timings["convex_transitions"] = time.perf_counter() - t0  # with the piece minima, in one pass
         if progress:
             progress(0.5, "transitions")
         t0 = time.perf_counter()
-        delta, root = bottleneck(n_pieces, a, b, cost, init, obj.tol)
+        delta, root = bottleneck_pairs(part.boundary_cells[:, 0], part.boundary_cells[:, 1], r, cost, init, obj.tol)
+        del cost, init  # init is delta, updated in place
         timings["convex_propagate"] = time.perf_counter() - t0
         if progress:
             progress(0.8, "propagation")
-        t0 = time.perf_counter()
-        extreme = _cell_pair_distances(part.elements, part.cell_start)
-        timings["convex_piece_minima"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         groups = form_cages(delta, root, extreme, squeeze=True, tol=obj.tol)
         u, v = _least_grasps(part, groups, extreme, obj.tol)
@@ -245,6 +243,7 @@ def _element_distance(e, f):
 
 @nb.njit(cache=True, parallel=True)
 def _transition_costs(boundaries, elements, cell_start):
+    """dist(s, C) for every boundary s (rows of ``boundaries``) and every cell C, as (B, r)."""
     nb_, r = boundaries.shape[0], cell_start.shape[0] - 1
     cost = np.empty((nb_, r), dtype=np.float64)
     for k in nb.prange(nb_):
@@ -259,32 +258,149 @@ def _transition_costs(boundaries, elements, cell_start):
     return cost
 
 
-def _transitions(boundaries, boundary_cells, elements, cell_start):
-    """Transitions {(A, C), (B, C)} for every shared boundary s of cells A, B and every cell C, cost dist(s, C)."""
-    r = len(cell_start) - 1
-    cost = _transition_costs(boundaries, elements, cell_start)
-    C = np.arange(r)[None, :]
-    A = boundary_cells[:, :1]
-    B = boundary_cells[:, 1:]
-    a = _tri(np.minimum(A, C), np.maximum(A, C), r).ravel()
-    b = _tri(np.minimum(B, C), np.maximum(B, C), r).ravel()
-    return a, b, cost.ravel()
+@nb.njit(cache=True)
+def _boundary_elements(boundaries, boundary_cells, elements, cell_start, elem_bnd):
+    """Mark in ``elem_bnd`` the element of one of its two cells that is each boundary row itself (bit for bit);
+    returns the number of boundaries without one."""
+    missing = 0
+    for k in range(boundaries.shape[0]):
+        found = False
+        for side in range(2):
+            c = boundary_cells[k, side]
+            for m in range(cell_start[c], cell_start[c + 1]):
+                if elem_bnd[m] < 0 and np.all(elements[m] == boundaries[k]):
+                    elem_bnd[m] = k
+                    found = True
+                    break
+            if found:
+                break
+        if not found:
+            missing += 1
+    return missing
+
+
+@nb.njit(cache=True)
+def _is_ring(elements, cell_start, c):
+    """Are cell c's elements segments that close up end to start, bit for bit (every cell but the wedges)?"""
+    c0, c1 = cell_start[c], cell_start[c + 1]
+    for p in range(c0, c1):
+        q = p + 1 if p + 1 < c1 else c0
+        e = elements[p]
+        if e[4] == RAY or e[2] != elements[q, 0] or e[3] != elements[q, 1]:
+            return False
+    return True
+
+
+@nb.njit(cache=True)
+def _ring_distances(elements, i0, i1, j0, j1, ps, sp, dist):
+    """dist[p, q] = the distance between segments i0 + p and j0 + q of two rings of segments, bit for bit
+    :func:`segment_segment_distance`, with each vertex-to-segment distance computed once, not twice."""
+    m, k = i1 - i0, j1 - j0
+    for p in range(m):
+        ax, ay = elements[i0 + p, 0], elements[i0 + p, 1]
+        for q in range(k):
+            f = elements[j0 + q]
+            ps[p, q] = point_segment_distance(ax, ay, f[0], f[1], f[2], f[3])
+    for q in range(k):
+        bx, by = elements[j0 + q, 0], elements[j0 + q, 1]
+        for p in range(m):
+            e = elements[i0 + p]
+            sp[q, p] = point_segment_distance(bx, by, e[0], e[1], e[2], e[3])
+    for p in range(m):
+        p1 = p + 1 if p + 1 < m else 0
+        e = elements[i0 + p]
+        for q in range(k):
+            q1 = q + 1 if q + 1 < k else 0
+            f = elements[j0 + q]
+            if _segments_cross(e[0], e[1], e[2], e[3], f[0], f[1], f[2], f[3]):
+                dist[p, q] = 0.0
+            else:
+                dist[p, q] = min(min(ps[p, q], ps[p1, q]), min(sp[q, p], sp[q1, p]))
+
+
+@nb.njit(cache=True)
+def _block_distances(elements, cell_start, ring, i, j, ps, sp, dist):
+    """dist[p, q]: the distance between the p-th element of cell i and the q-th of cell j."""
+    i0, i1, j0, j1 = cell_start[i], cell_start[i + 1], cell_start[j], cell_start[j + 1]
+    if ring[i] and ring[j]:
+        _ring_distances(elements, i0, i1, j0, j1, ps, sp, dist)
+    else:
+        for p in range(i0, i1):
+            for q in range(j0, j1):
+                dist[p - i0, q - j0] = _element_distance(elements[p], elements[q])
+
+
+@nb.njit(cache=True)
+def _rings(elements, cell_start):
+    """Per cell: :func:`_is_ring`, and the largest number of elements of a cell."""
+    r = cell_start.shape[0] - 1
+    ring = np.empty(r, dtype=np.bool_)
+    width = 1
+    for c in range(r):
+        width = max(width, cell_start[c + 1] - cell_start[c])
+        ring[c] = _is_ring(elements, cell_start, c)
+    return ring, width
+
+
+@nb.njit(cache=True)
+def _pair_row(i, r, elements, cell_start, ring, elem_bnd, cost, extreme, ps, sp, dist):
+    """Row i of :func:`_pair_distances`: cells j >= i."""
+    base = i * r - (i * (i - 1)) // 2
+    i0, i1 = cell_start[i], cell_start[i + 1]
+    for j in range(i, r):
+        j0, j1 = cell_start[j], cell_start[j + 1]
+        _block_distances(elements, cell_start, ring, i, j, ps, sp, dist)
+        d = math.inf
+        for p in range(i1 - i0):
+            dp = math.inf
+            for q in range(j1 - j0):
+                dp = min(dp, dist[p, q])
+            d = min(d, dp)
+            if elem_bnd[i0 + p] >= 0:
+                cost[elem_bnd[i0 + p], j] = dp
+        for q in range(j1 - j0):
+            if elem_bnd[j0 + q] >= 0:
+                dq = math.inf
+                for p in range(i1 - i0):
+                    dq = min(dq, dist[p, q])
+                cost[elem_bnd[j0 + q], i] = dq
+        extreme[base + j - i] = 0.0 if j == i else d
 
 
 @nb.njit(cache=True, parallel=True)
-def _cell_pair_distances(elements, cell_start):
-    """Least separation of every piece: the distance between its two cells (0 on the diagonal)."""
+def _pair_distances(elements, cell_start, elem_bnd, chunks, cost, extreme):
+    """One pass over the cell pairs {i, j}: the least separation of each piece (``extreme``, 0 on the diagonal)
+    and dist(s, C) of every boundary s to every cell C (``cost[k, C]``, for the boundaries marked in
+    ``elem_bnd``), from the same element distances (the distance is symmetric, bit for bit). Rows are dealt
+    to ``chunks`` parallel chunks, each with its own scratch."""
     r = cell_start.shape[0] - 1
-    out = np.zeros(r * (r + 1) // 2, dtype=np.float64)
-    for i in nb.prange(r):
-        base = i * r - (i * (i - 1)) // 2
-        for j in range(i + 1, r):
-            d = math.inf
-            for p in range(cell_start[i], cell_start[i + 1]):
-                for q in range(cell_start[j], cell_start[j + 1]):
-                    d = min(d, _element_distance(elements[p], elements[q]))
-            out[base + j - i] = d
-    return out
+    ring, width = _rings(elements, cell_start)
+    half = (r + 1) // 2
+    for t in nb.prange(chunks):  # scratch per chunk; rows h and r-1-h together: equal work per row pair
+        ps = np.empty((width, width), dtype=np.float64)
+        sp = np.empty((width, width), dtype=np.float64)
+        dist = np.empty((width, width), dtype=np.float64)
+        for h in range(t, half, chunks):
+            _pair_row(h, r, elements, cell_start, ring, elem_bnd, cost, extreme, ps, sp, dist)
+            if r - 1 - h != h:
+                _pair_row(r - 1 - h, r, elements, cell_start, ring, elem_bnd, cost, extreme, ps, sp, dist)
+
+
+def _transitions_and_minima(part: ConvexPartition) -> tuple[np.ndarray, np.ndarray]:
+    """The transitions' costs dist(s, C) as (boundaries, cells) and the least separation of every piece.
+
+    A transition {(A, C), (B, C)} crosses the shared boundary s of cells A and B at cost dist(s, C); s is an
+    element of A (or B), so both come from the distances between the elements of every cell pair."""
+    r = part.n_cells
+    elem_bnd = np.full(len(part.elements), -1, dtype=np.int64)
+    missing = _boundary_elements(part.boundaries, part.boundary_cells, part.elements, part.cell_start, elem_bnd)
+    cost = np.empty((len(part.boundaries), r), dtype=np.float64)
+    extreme = np.empty(r * (r + 1) // 2, dtype=np.float64)
+    _pair_distances(part.elements, part.cell_start, elem_bnd, 4 * nb.get_num_threads(), cost, extreme)
+    if missing:  # a boundary that is no cell's element row (never in practice): its costs directly
+        rows = np.setdiff1d(np.arange(len(part.boundaries)), elem_bnd[elem_bnd >= 0])
+        cost[rows] = _transition_costs(np.ascontiguousarray(part.boundaries[rows]), part.elements, part.cell_start)
+    return cost, extreme
 
 
 @nb.njit(cache=True)
@@ -321,13 +437,20 @@ def _offer_endpoint_pairs(e, f, thr, tol, out, k):
 
 
 @nb.njit(cache=True, parallel=True)
-def _least_pairs(elements, cell_start, I, J, thr, tol, out):
+def _least_pairs(elements, cell_start, I, J, thr, tol, chunks, out):
     """Per piece (cells I[k], J[k]): the least closest-pair candidate within thr[k] (rows of ``out``, zeroed)."""
-    for k in nb.prange(I.shape[0]):
-        for p in range(cell_start[I[k]], cell_start[I[k] + 1]):
-            for q in range(cell_start[J[k]], cell_start[J[k] + 1]):
-                if _element_distance(elements[p], elements[q]) <= thr[k]:
-                    _offer_endpoint_pairs(elements[p], elements[q], thr[k], tol, out, k)
+    ring, width = _rings(elements, cell_start)
+    for t in nb.prange(chunks):  # scratch per chunk
+        ps = np.empty((width, width), dtype=np.float64)
+        sp = np.empty((width, width), dtype=np.float64)
+        dist = np.empty((width, width), dtype=np.float64)
+        for k in range(t, I.shape[0], chunks):
+            i, j = I[k], J[k]
+            _block_distances(elements, cell_start, ring, i, j, ps, sp, dist)
+            for p in range(cell_start[i], cell_start[i + 1]):
+                for q in range(cell_start[j], cell_start[j + 1]):
+                    if dist[p - cell_start[i], q - cell_start[j]] <= thr[k]:
+                        _offer_endpoint_pairs(elements[p], elements[q], thr[k], tol, out, k)
 
 
 def _least_grasps(
@@ -340,7 +463,8 @@ def _least_grasps(
     out = np.zeros((len(pieces), 5))
     if len(pieces):
         thr = extreme[groups.best][group] + tol
-        _least_pairs(part.elements, part.cell_start, cells[:, 0].copy(), cells[:, 1].copy(), thr, tol, out)
+        I, J = cells[:, 0].copy(), cells[:, 1].copy()
+        _least_pairs(part.elements, part.cell_start, I, J, thr, tol, 4 * nb.get_num_threads(), out)
     found = out[:, 4] > 0
     return canonical_grasps(group[found], out[found, :2], out[found, 2:4], len(groups), tol)
 
