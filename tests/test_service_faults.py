@@ -24,6 +24,7 @@ import pytest
 from _service_server import U_SHAPE, Server, alive, children, descendants, free_port, star, wait_for
 
 from service.client import CagingAPIError, CagingClient
+from service.settings import Settings
 
 QUERY = {"configurations": [[[0.0, 0.0], [1.0, 1.0]]]}
 SOME_ID = "ab" * 32
@@ -262,8 +263,8 @@ def test_big_uploads_are_refused_or_parsed_off_the_event_loop(strict: Server) ->
     """Eight parallel uploads while /healthz is polled: four of 7 MB, larger than any valid object can be
     (413 before parsing), and four just under that limit with too many vertices (422 after parsing and
     validating them in worker threads). The event loop keeps answering."""
-    limit = 128 * 5000 + 65536  # object_body_limit with the default vertex limit
-    huge, big = _polygon_body(240_000), _polygon_body(23_000)
+    limit = 128 * Settings.model_fields["max_vertices"].default + 65536  # object_body_limit by default
+    huge, big = _polygon_body(240_000), _polygon_body(limit // 32)
     assert len(huge) > 7_000_000 and 0.9 * limit < len(big) < limit
 
     def upload(body: bytes) -> httpx.Response:
