@@ -33,7 +33,7 @@ if TYPE_CHECKING:
 __all__ = ["Analysis", "QueryResult", "analyze", "FORMAT_VERSION", "METHODS"]
 
 #: Bump whenever artifacts or answers change: it is part of the service's content hash.
-FORMAT_VERSION = 3
+FORMAT_VERSION = 4
 
 #: The maximal-cage (squeeze) methods of :func:`analyze`, the default first (models in :mod:`solver.models`).
 METHODS = SQUEEZE_METHODS

@@ -226,7 +226,7 @@ def _normalize(p: np.ndarray, index: int, scale: float) -> tuple[np.ndarray, np.
             p, ids = p[~drop], ids[~drop]
     if len(p) < 3:
         raise InvalidObjectError("the polygon has zero area (all vertices are collinear)", polygon=index)
-    x, y = p[:, 0], p[:, 1]
+    x, y = p[:, 0] - p[0, 0], p[:, 1] - p[0, 1]  # relative to a vertex: no cancellation far from the origin
     area2 = float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
     if abs(area2) <= EPS_REL * scale * scale:
         if not LinearRing(p).is_simple:

@@ -21,8 +21,8 @@ from dataclasses import dataclass
 
 import numba as nb
 import numpy as np
-import shapely
 
+from .errors import InvalidObjectError
 from .expansion import EPSILON, exact_sum_sign, two_product
 
 __all__ = [
@@ -33,6 +33,8 @@ __all__ = [
     "build_edge_grid",
     "first_entry",
     "strictly_inside",
+    "on_segment",
+    "crosses",
     "point_segment_distance",
     "segment_segment_distance",
     "closest_point_on_segment",
@@ -158,10 +160,11 @@ def point_segment_distance(px: float, py: float, ax: float, ay: float, bx: float
 
 @_jit
 def _segments_cross(ax, ay, bx, by, cx, cy, dx, dy) -> bool:
-    d1 = _cross(bx - ax, by - ay, cx - ax, cy - ay)
-    d2 = _cross(bx - ax, by - ay, dx - ax, dy - ay)
-    d3 = _cross(dx - cx, dy - cy, ax - cx, ay - cy)
-    d4 = _cross(dx - cx, dy - cy, bx - cx, by - cy)
+    """Do the segments ab and cd cross at a point interior to both? Exact."""
+    d1 = orient2d(ax, ay, bx, by, cx, cy)
+    d2 = orient2d(ax, ay, bx, by, dx, dy)
+    d3 = orient2d(cx, cy, dx, dy, ax, ay)
+    d4 = orient2d(cx, cy, dx, dy, bx, by)
     return ((d1 > 0) != (d2 > 0)) and ((d3 > 0) != (d4 > 0)) and d1 != 0 and d2 != 0 and d3 != 0 and d4 != 0
 
 
@@ -178,7 +181,8 @@ def segment_segment_distance(ax, ay, bx, by, cx, cy, dx, dy) -> float:
 
 @dataclass(frozen=True, eq=False)
 class EdgeGrid:
-    """Uniform bucket grid of the object's edges (CSR layout), with one reference point per cell."""
+    """Uniform bucket grid of the object's edges (CSR layout), with one reference point per cell whose side of
+    the boundary is decided exactly (it never lies on an edge)."""
 
     vertices: np.ndarray  # (n, 2)
     nxt: np.ndarray  # (n,)
@@ -189,7 +193,8 @@ class EdgeGrid:
     ny: int
     cell_start: np.ndarray  # (nx*ny + 1,)
     cell_edges: np.ndarray  # edge ids
-    ref_inside: np.ndarray  # (nx*ny,) bool: is the cell's reference point strictly inside the object
+    ref_points: np.ndarray  # (nx*ny, 2): each cell's reference point, inside the cell and on no edge
+    ref_inside: np.ndarray  # (nx*ny,) bool: is the cell's reference point inside the object
     tol: float
 
     def arrays(self) -> dict[str, np.ndarray]:
@@ -200,6 +205,7 @@ class EdgeGrid:
             "origin": self.origin,
             "cell_start": self.cell_start,
             "cell_edges": self.cell_edges,
+            "ref_points": self.ref_points,
             "ref_inside": self.ref_inside,
             "params": np.array([self.h, self.nx, self.ny, self.tol], dtype=np.float64),
         }
@@ -209,21 +215,35 @@ class EdgeGrid:
         h, nx, ny, tol = (float(x) for x in a["params"])
         return cls(
             a["vertices"], a["nxt"], a["prv"], a["origin"], h, int(nx), int(ny),
-            a["cell_start"], a["cell_edges"], a["ref_inside"], tol,
+            a["cell_start"], a["cell_edges"], a["ref_points"], a["ref_inside"], tol,
         )  # fmt: skip
 
 
-# Reference points sit at an irrational fraction of their cell so they do not fall on axis-aligned edges.
-_REF_FRAC = 0.4142135623730951
+#: Candidate reference points of a cell, as fractions of the cell on each axis: the additive recurrence of the
+#: plastic number (Roberts' R2 sequence) squeezed into [0.1, 0.9]². The two axes use different fractions, so the
+#: candidates do not line up on the 45° diagonals through the grid origin; a candidate that lies on an edge of
+#: its cell (decided exactly) is passed over for the next one.
+_R2 = 1.324717957244746
+_REF_FRACS = np.array(
+    [[0.1 + 0.8 * ((0.5 + k / _R2) % 1.0), 0.1 + 0.8 * ((0.5 + k / _R2**2) % 1.0)] for k in range(1, 65)]
+)
+
+#: Bucketing pads every cell by this many tolerances, and by at least this many units in the last place of the
+#: largest coordinate, so that an edge that meets a cell is listed in it despite rounding of the cell's corners.
+GRID_PAD_TOLS = 4.0
+GRID_PAD_ULPS = 64.0
 
 
 def build_edge_grid(vertices: np.ndarray, nxt: np.ndarray, prv: np.ndarray, tol: float, cells_per_edge=2.0):
-    """Bucket every edge into the grid cells it meets; classify each cell's reference point."""
+    """Bucket every edge into the grid cells it meets; choose and classify each cell's reference point."""
     n = len(vertices)
-    lo = vertices.min(axis=0)
-    hi = vertices.max(axis=0)
+    V = np.ascontiguousarray(vertices, dtype=np.float64)
+    nxt = np.asarray(nxt, np.int64)
+    lo = V.min(axis=0)
+    hi = V.max(axis=0)
     ext = hi - lo
-    pad = max(float(ext.max()) * 1e-6, tol * 16)
+    bpad = max(tol * GRID_PAD_TOLS, GRID_PAD_ULPS * EPSILON * float(np.abs(V).max()))
+    pad = max(float(ext.max()) * 1e-6, tol * 16, 4 * bpad)
     lo = lo - pad
     ext = ext + 2 * pad
     target = max(16.0, cells_per_edge * n)
@@ -232,44 +252,99 @@ def build_edge_grid(vertices: np.ndarray, nxt: np.ndarray, prv: np.ndarray, tol:
     nx = max(1, int(math.ceil(ext[0] / h)))
     ny = max(1, int(math.ceil(ext[1] / h)))
     counts = np.zeros(nx * ny + 1, dtype=np.int64)
-    _bucket_edges(vertices, nxt, lo, h, nx, ny, tol, counts, np.empty(0, np.int64), True)
+    _bucket_edges(V, nxt, lo, h, nx, ny, bpad, counts, np.empty(0, np.int64), True)
     cell_start = np.zeros(nx * ny + 1, dtype=np.int64)
     np.cumsum(counts[:-1], out=cell_start[1:])
     cell_edges = np.empty(int(cell_start[-1]), dtype=np.int64)
     fill = cell_start[:-1].copy()
-    _bucket_edges(vertices, nxt, lo, h, nx, ny, tol, fill, cell_edges, False)
-    ij = np.arange(nx * ny)
-    rx = lo[0] + (ij % nx + _REF_FRAC) * h
-    ry = lo[1] + (ij // nx + _REF_FRAC) * h
-    polys = _polygons_from(vertices, nxt)
-    ref_inside = np.asarray(shapely.contains_xy(polys, rx, ry), dtype=np.bool_)
+    _bucket_edges(V, nxt, lo, h, nx, ny, bpad, fill, cell_edges, False)
+    ref_points = np.empty((nx * ny, 2), dtype=np.float64)
+    ref_inside = np.empty(nx * ny, dtype=np.bool_)
+    if not _reference_points(V, nxt, lo, h, nx, ny, cell_start, cell_edges, _REF_FRACS, ref_points, ref_inside):
+        raise InvalidObjectError(
+            f"every candidate reference point of a grid cell lies on an edge ({len(_REF_FRACS)} tried)"
+        )
     return EdgeGrid(
-        np.ascontiguousarray(vertices, dtype=np.float64), np.asarray(nxt, np.int64), np.asarray(prv, np.int64),
-        np.asarray(lo, np.float64), h, nx, ny, cell_start, cell_edges, ref_inside, float(tol),
+        V, nxt, np.asarray(prv, np.int64), np.asarray(lo, np.float64), h, nx, ny, cell_start, cell_edges,
+        ref_points, ref_inside, float(tol),
     )  # fmt: skip
 
 
-def _polygons_from(vertices: np.ndarray, nxt: np.ndarray):
-    seen = np.zeros(len(vertices), dtype=bool)
-    polys = []
-    for s in range(len(vertices)):
-        if seen[s]:
-            continue
-        ring = []
-        i = s
-        while not seen[i]:
-            seen[i] = True
-            ring.append(vertices[i])
-            i = nxt[i]
-        polys.append(shapely.Polygon(ring))
-    geom = shapely.MultiPolygon(polys)
-    shapely.prepare(geom)
-    return geom
+@_jit
+def on_segment(px: float, py: float, ax: float, ay: float, bx: float, by: float) -> bool:
+    """Does p lie on the closed segment ab? Exact."""
+    if orient2d(ax, ay, bx, by, px, py) != 0.0:
+        return False
+    return min(ax, bx) <= px <= max(ax, bx) and min(ay, by) <= py <= max(ay, by)
 
 
 @_jit
-def _bucket_edges(V, nxt, lo, h, nx, ny, tol, out, cell_edges, counting):
-    pad = tol * 4.0
+def crosses(rx: float, ry: float, px: float, py: float, ax: float, ay: float, bx: float, by: float) -> bool:
+    """Does the edge ab cross the segment r→p? Exact; the crossing-number term of a point-in-polygon test.
+
+    Neither r nor p may lie on the closed edge (:func:`on_segment`). A vertex on the line rp counts as lying on
+    its negative side (a symbolic perturbation), so the two edges at a vertex are counted consistently and the
+    parity of the crossings of r→p with a closed boundary says whether r and p are on the same side.
+    """
+    oa = orient2d(rx, ry, px, py, ax, ay) > 0.0
+    ob = orient2d(rx, ry, px, py, bx, by) > 0.0
+    if oa == ob:
+        return False
+    sr = orient2d(ax, ay, bx, by, rx, ry)
+    sp = orient2d(ax, ay, bx, by, px, py)
+    return (sr > 0.0 and sp < 0.0) or (sr < 0.0 and sp > 0.0)
+
+
+@_jit
+def _reference_points(V, nxt, lo, h, nx, ny, cell_start, cell_edges, fracs, ref, inside) -> bool:
+    """Choose each cell's reference point (the first candidate on no edge of the cell) and decide exactly
+    whether it is inside: walk each row of cells from a point left of the object, counting the crossings of
+    the segment between consecutive reference points with the edges of the two cells it runs through."""
+    mark = np.full(V.shape[0], -1, dtype=np.int64)
+    for c in range(nx * ny):
+        i = c % nx
+        j = c // nx
+        found = False
+        for f in range(fracs.shape[0]):
+            rx = lo[0] + (i + fracs[f, 0]) * h
+            ry = lo[1] + (j + fracs[f, 1]) * h
+            clear = True
+            for k in range(cell_start[c], cell_start[c + 1]):
+                e = cell_edges[k]
+                if on_segment(rx, ry, V[e, 0], V[e, 1], V[nxt[e], 0], V[nxt[e], 1]):
+                    clear = False
+                    break
+            if clear:
+                ref[c, 0] = rx
+                ref[c, 1] = ry
+                found = True
+                break
+        if not found:
+            return False
+    for j in range(ny):
+        # lo lies left of every vertex (the grid is padded), so this start point is outside the object
+        qx, qy = lo[0], ref[j * nx, 1]
+        state = False
+        for i in range(nx):
+            c = j * nx + i
+            rx, ry = ref[c, 0], ref[c, 1]
+            for cc in (c - 1, c):
+                if cc < j * nx:
+                    continue
+                for k in range(cell_start[cc], cell_start[cc + 1]):
+                    e = cell_edges[k]
+                    if mark[e] == c:
+                        continue
+                    mark[e] = c
+                    if crosses(qx, qy, rx, ry, V[e, 0], V[e, 1], V[nxt[e], 0], V[nxt[e], 1]):
+                        state = not state
+            inside[c] = state
+            qx, qy = rx, ry
+    return True
+
+
+@_jit
+def _bucket_edges(V, nxt, lo, h, nx, ny, pad, out, cell_edges, counting):
     for e in range(V.shape[0]):
         ax, ay = V[e, 0], V[e, 1]
         bx, by = V[nxt[e], 0], V[nxt[e], 1]
@@ -458,39 +533,32 @@ def first_entry(
 
 
 @_jit
-def strictly_inside_kernel(V, nxt, lo, h, nx, ny, cell_start, cell_edges, ref_inside, tol, px, py) -> bool:
-    """Is p strictly inside the object (farther than tol from its boundary)?"""
+def strictly_inside_kernel(V, nxt, lo, h, nx, ny, cell_start, cell_edges, ref, ref_inside, tol, px, py) -> bool:
+    """Is p strictly inside the object (farther than tol from its boundary)? The side is decided exactly: the
+    parity of the crossings of the segment from the cell's reference point to p (:func:`crosses`)."""
     i = int(math.floor((px - lo[0]) / h))
     j = int(math.floor((py - lo[1]) / h))
     if i < 0 or j < 0 or i >= nx or j >= ny:
         return False
     c = j * nx + i
-    rx = lo[0] + (i + _REF_FRAC) * h
-    ry = lo[1] + (j + _REF_FRAC) * h
+    rx, ry = ref[c, 0], ref[c, 1]
     inside = ref_inside[c]
     for k in range(cell_start[c], cell_start[c + 1]):
         e = cell_edges[k]
         ax, ay = V[e, 0], V[e, 1]
         bx, by = V[nxt[e], 0], V[nxt[e], 1]
-        if point_segment_distance(px, py, ax, ay, bx, by) <= tol:
-            return False
-        # crossing of segment r->p with edge ab; vertices on the line rp count on the positive side only
-        oa = _cross(px - rx, py - ry, ax - rx, ay - ry) > 0
-        ob = _cross(px - rx, py - ry, bx - rx, by - ry) > 0
-        if oa == ob:
-            continue
-        sr = _cross(bx - ax, by - ay, rx - ax, ry - ay)
-        sp = _cross(bx - ax, by - ay, px - ax, py - ay)
-        if (sr > 0 and sp < 0) or (sr < 0 and sp > 0):
+        if on_segment(px, py, ax, ay, bx, by) or point_segment_distance(px, py, ax, ay, bx, by) <= tol:
+            return False  # on the boundary, or within the tolerance of it: a finger there is free
+        if crosses(rx, ry, px, py, ax, ay, bx, by):
             inside = not inside
     return inside
 
 
 @nb.njit(cache=True, parallel=True)
-def _inside_many(V, nxt, lo, h, nx, ny, cell_start, cell_edges, ref_inside, tol, P, out):
+def _inside_many(V, nxt, lo, h, nx, ny, cell_start, cell_edges, ref, ref_inside, tol, P, out):
     for k in nb.prange(P.shape[0]):
         out[k] = strictly_inside_kernel(
-            V, nxt, lo, h, nx, ny, cell_start, cell_edges, ref_inside, tol, P[k, 0], P[k, 1]
+            V, nxt, lo, h, nx, ny, cell_start, cell_edges, ref, ref_inside, tol, P[k, 0], P[k, 1]
         )
 
 
@@ -500,6 +568,6 @@ def strictly_inside(grid: EdgeGrid, points: np.ndarray) -> np.ndarray:
     out = np.empty(len(P), dtype=np.bool_)
     _inside_many(
         grid.vertices, grid.nxt, grid.origin, grid.h, grid.nx, grid.ny, grid.cell_start, grid.cell_edges,
-        grid.ref_inside, grid.tol, P, out,
+        grid.ref_points, grid.ref_inside, grid.tol, P, out,
     )  # fmt: skip
     return out
