@@ -16,6 +16,7 @@ from .errors import (
     LimitExceededError,
     MeshLimitExceededError,
     MissingDependencyError,
+    OutOfRangeError,
     TetrahedralizationError,
     UnsupportedError,
 )
@@ -45,6 +46,7 @@ __all__ = [
     "InvalidConfigurationError",
     "InvalidObjectError",
     "LimitExceededError",
+    "OutOfRangeError",
     "InvalidMeshError",
     "MeshLimitExceededError",
     "MissingDependencyError",

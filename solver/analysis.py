@@ -20,8 +20,8 @@ import numpy as np
 
 from . import artifact
 from .cages import CageTable
-from .errors import ArtifactError, InvalidConfigurationError, UnsupportedError
-from .geometry import DEFAULT_MAX_VERTICES, CagingObject, make_object
+from .errors import ArtifactError, InvalidArgumentError, InvalidConfigurationError, UnsupportedError
+from .geometry import COORDINATE_LIMIT, DEFAULT_MAX_VERTICES, CagingObject, check_coordinates, make_object
 from .models import SQUEEZE_METHODS, STRETCH_METHOD, CageModel, model_class
 from .predicates import EdgeGrid, build_edge_grid, strictly_inside
 
@@ -125,7 +125,7 @@ class Analysis:
     def squeeze_cells_for(self, u: tuple[float, float]) -> list[tuple[np.ndarray, float, int]]:
         """Convex method only: cells B with δ of the piece (cell(u), B) and its cage id (see ConvexSqueeze)."""
         if self.method != "convex" or self.squeeze is None:
-            raise ValueError("exact squeeze regions need the convex method with maximal cages analysed")
+            raise InvalidArgumentError("exact squeeze regions need the convex method with maximal cages analysed")
         return self.squeeze.squeeze_cells_for(u)  # type: ignore[attr-defined]
 
     def query(self, u: Any, v: Any = None) -> QueryResult:
@@ -228,6 +228,12 @@ def _configurations(u: Any, v: Any) -> tuple[np.ndarray, np.ndarray]:
     bad = ~(np.isfinite(U).all(axis=1) & np.isfinite(V).all(axis=1))
     if bad.any():
         raise InvalidConfigurationError("coordinates must be finite (no NaN or inf)", index=int(np.argmax(bad)))
+    far = check_coordinates(np.concatenate([U, V], axis=1))
+    if far >= 0:
+        raise InvalidConfigurationError(
+            f"a finger coordinate is beyond the input range (|coordinate| <= {COORDINATE_LIMIT:g}): overflow",
+            index=far,
+        )
     return np.ascontiguousarray(U), np.ascontiguousarray(V)
 
 
@@ -280,7 +286,7 @@ def analyze(
             max_vertices=DEFAULT_MAX_MESH_VERTICES if max_vertices is None else max_vertices,
         )  # fmt: skip
     if method not in METHODS:
-        raise ValueError(f"method must be one of {sorted(METHODS)}, got {method!r}")
+        raise InvalidArgumentError(f"method must be one of {sorted(METHODS)}, got {method!r}")
     minimal = True if minimal is None else minimal
     timings: dict[str, float] = {}
     t0 = time.perf_counter()

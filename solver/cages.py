@@ -24,6 +24,8 @@ from typing import Any, Literal
 import numba as nb
 import numpy as np
 
+from .errors import CagingError, InvalidArgumentError
+
 __all__ = [
     "Kind",
     "Grasp",
@@ -199,16 +201,18 @@ class CageTable:
         first: int = 0,
     ) -> None:
         if kind not in _CRITICAL:
-            raise ValueError(f"kind must be 'maximal' or 'minimal', got {kind!r}")
+            raise InvalidArgumentError(f"kind must be 'maximal' or 'minimal', got {kind!r}")
         m = len(critical)
         if grasp_u.ndim != 2 or grasp_u.shape != grasp_v.shape or len(grasp_u) != m:
-            raise ValueError(f"grasp_u and grasp_v must both have shape ({m}, D), got {grasp_u.shape}, {grasp_v.shape}")
+            raise InvalidArgumentError(
+                f"grasp_u and grasp_v must both have shape ({m}, D), got {grasp_u.shape}, {grasp_v.shape}"
+            )
         if len(separation) != m or len(margin) != m or len(piece_offsets) != m + 1:
-            raise ValueError("separation, margin (m,) and piece_offsets (m+1,) must match critical (m,)")
+            raise InvalidArgumentError("separation, margin (m,) and piece_offsets (m+1,) must match critical (m,)")
         if pieces.ndim != 2:
-            raise ValueError(f"pieces must have shape (P, k), got {pieces.shape}")
+            raise InvalidArgumentError(f"pieces must have shape (P, k), got {pieces.shape}")
         if cage_id is not None and len(cage_id) != m:
-            raise ValueError("cage_id must have one entry per cage")
+            raise InvalidArgumentError("cage_id must have one entry per cage")
         self.kind = kind
         self.critical = critical
         self.grasp_u = grasp_u
@@ -532,7 +536,7 @@ def canonical_grasps(
     g = group[order]
     first = order[np.r_[True, g[1:] != g[:-1]]] if len(g) else order
     if len(first) != n_groups:
-        raise AssertionError(f"{n_groups - len(first)} cages have no candidate grasp")
+        raise CagingError(f"internal error: {n_groups - len(first)} cages have no candidate grasp")
     return u[first], v[first]
 
 

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 __all__ = [
     "CagingError",
+    "InvalidArgumentError",
     "InvalidObjectError",
     "LimitExceededError",
+    "OutOfRangeError",
     "InvalidConfigurationError",
     "ArtifactError",
     "InvalidMeshError",
@@ -18,6 +20,11 @@ __all__ = [
 
 class CagingError(Exception):
     """Base class of all errors raised by the solver."""
+
+
+class InvalidArgumentError(CagingError, ValueError):
+    """An argument of a solver call that is not one of its allowed values (a method, kind or problem name, an
+    array of the wrong shape), or a request the analysis at hand was not built for."""
 
 
 class InvalidObjectError(CagingError, ValueError):
@@ -54,6 +61,27 @@ class LimitExceededError(InvalidObjectError):
     def to_dict(self) -> dict[str, object]:
         d = super().to_dict()
         d.update(limit=self.limit, value=self.value, maximum=self.maximum)
+        return d
+
+
+class OutOfRangeError(InvalidObjectError):
+    """The object lies outside the input range in which the solver's answers are exact (see
+    :mod:`solver.geometry`, "Input range"). ``cause`` names the bound: ``overflow`` (a coordinate or the finger
+    radius too large), ``underflow`` (the object too small), ``radius_too_large`` (the finger radius too large
+    for the object), ``feature_too_small`` (an edge, or a gap between edges, too small for the object's size or
+    for the precision of its coordinates). ``value`` and ``bound`` quantify it."""
+
+    def __init__(
+        self, cause: str, reason: str, value: float, bound: float, polygon: int | None = None, vertex: int | None = None
+    ) -> None:
+        self.cause = cause
+        self.value = value
+        self.bound = bound
+        super().__init__(reason, polygon, vertex)
+
+    def to_dict(self) -> dict[str, object]:
+        d = super().to_dict()
+        d.update(cause=self.cause, value=self.value, bound=self.bound)
         return d
 
 

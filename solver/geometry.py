@@ -16,16 +16,48 @@ import numpy as np
 import shapely
 from shapely.geometry import LinearRing, MultiPolygon, Polygon
 
-from .errors import InvalidObjectError, LimitExceededError
+from .errors import InvalidObjectError, LimitExceededError, OutOfRangeError
+from .expansion import EPSILON
 from .predicates import EPS_REL
 
-__all__ = ["CagingObject", "make_object", "DEFAULT_MAX_VERTICES", "DEFAULT_ARC_TOLERANCE"]
+__all__ = [
+    "CagingObject",
+    "make_object",
+    "DEFAULT_MAX_VERTICES",
+    "DEFAULT_ARC_TOLERANCE",
+    "COORDINATE_LIMIT",
+    "SIZE_MIN",
+    "FEATURE_MIN_REL",
+    "FEATURE_MIN_ULPS",
+    "FINGER_RADIUS_MAX_REL",
+    "check_coordinates",
+]
 
 DEFAULT_MAX_VERTICES = 100_000
 #: Disc fingers: the grown object's arcs are replaced by inscribed chords whose sagitta is at most this
 #: fraction of the finger radius (so the polygonal object lies inside the exact grown object by at most
 #: ``DEFAULT_ARC_TOLERANCE * finger_radius``).
 DEFAULT_ARC_TOLERANCE = 1e-3
+
+# --- the input range ---------------------------------------------------------------------------------------
+# Inside these bounds every product and square the solver forms stays a normal double, so the exact predicates
+# (solver.expansion) are exact and the tolerance EPS_REL * size separates real features from rounding. Objects
+# outside are refused (OutOfRangeError, naming the cause) rather than answered by luck.
+
+#: Every coordinate (of the object, and of the fingers in a query) and the finger radius are at most this in
+#: magnitude (``overflow`` beyond).
+COORDINATE_LIMIT = 1e60
+#: The object's size (its bounding-box diagonal) is at least this (``underflow`` below).
+SIZE_MIN = 1e-60
+#: Every edge, and every gap between two edges that do not share a vertex, is at least this fraction of the
+#: object's size ...
+FEATURE_MIN_REL = 1e-8
+#: ... and at least this many units in the last place of the object's largest coordinate (an object far from
+#: the origin is resolved only to the precision of its coordinates).
+FEATURE_MIN_ULPS = 64.0
+#: The finger radius is at most this multiple of the object's size (``radius_too_large`` beyond: the grown
+#: object would be a disc whose features are lost to rounding).
+FINGER_RADIUS_MAX_REL = 1e6
 
 
 @dataclass(frozen=True, eq=False)
@@ -137,10 +169,13 @@ def make_object(
     if not math.isfinite(radius) or radius < 0:
         raise InvalidObjectError(f"finger_radius must be finite and >= 0, got {finger_radius!r}")
     raw = _parse(polygons, max_vertices)
+    _check_magnitudes(raw)
     scale = _scale(raw)
+    _check_radius(radius, scale)
     polys = [_normalize(p, i, scale) for i, p in enumerate(raw)]
     _check_simple(polys)
     _check_disjoint(polys)
+    _check_features(polys, scale, max(float(np.abs(p).max()) for p in raw))
     if radius > 0:
         polys = _grow(polys, radius, arc_tolerance, scale)
         total = sum(len(p[0]) for p in polys)
@@ -184,11 +219,99 @@ def _parse(polygons: Any, max_vertices: int) -> list[np.ndarray]:
     return out
 
 
+def _check_magnitudes(raw: list[np.ndarray]) -> None:
+    """``overflow``: a coordinate beyond :data:`COORDINATE_LIMIT` (names the polygon and vertex)."""
+    for i, p in enumerate(raw):
+        big = np.abs(p).max(axis=1)
+        if big.max() > COORDINATE_LIMIT:
+            j = int(np.argmax(big))
+            raise OutOfRangeError(
+                "overflow",
+                f"coordinate {float(big[j]):.3g} is beyond the input range (|coordinate| <= {COORDINATE_LIMIT:g}): "
+                "products of such coordinates overflow",
+                float(big[j]), COORDINATE_LIMIT, polygon=i, vertex=j,
+            )  # fmt: skip
+
+
+def check_coordinates(points: np.ndarray) -> int:
+    """Index of the first row of ``points`` (N, ...) with a coordinate beyond :data:`COORDINATE_LIMIT`, or -1."""
+    a = np.abs(np.asarray(points, dtype=np.float64))
+    bad = (a > COORDINATE_LIMIT).reshape(len(a), -1).any(axis=1) if a.size else np.zeros(len(a), dtype=bool)
+    return int(np.argmax(bad)) if bad.any() else -1
+
+
+def _check_radius(radius: float, scale: float) -> None:
+    if radius > COORDINATE_LIMIT:
+        raise OutOfRangeError(
+            "overflow",
+            f"finger_radius {radius:.3g} is beyond the input range (<= {COORDINATE_LIMIT:g})",
+            radius, COORDINATE_LIMIT,
+        )  # fmt: skip
+    if radius > FINGER_RADIUS_MAX_REL * scale:
+        raise OutOfRangeError(
+            "radius_too_large",
+            f"finger_radius {radius:.3g} is too large for the object: more than {FINGER_RADIUS_MAX_REL:g} times "
+            f"its size {scale:.3g} (its bounding-box diagonal)",
+            radius, FINGER_RADIUS_MAX_REL * scale,
+        )  # fmt: skip
+
+
+def _check_features(polys: list[tuple[np.ndarray, np.ndarray]], scale: float, magnitude: float) -> None:
+    """``feature_too_small``: an edge, or a gap between two edges without a common vertex, shorter than
+    :data:`FEATURE_MIN_REL` of the size and :data:`FEATURE_MIN_ULPS` units in the last place."""
+    by_size = FEATURE_MIN_REL * scale
+    by_ulp = FEATURE_MIN_ULPS * EPSILON * 2.0 * magnitude
+    bound = max(by_size, by_ulp)
+    why = (
+        f"less than {FEATURE_MIN_REL:g} of the object's size {scale:.3g}"
+        if by_size >= by_ulp
+        else f"less than {FEATURE_MIN_ULPS:g} units in the last place of coordinates of magnitude {magnitude:.3g} "
+        "(move the object nearer to the origin)"
+    )
+    for index, (p, ids) in enumerate(polys):
+        lengths = np.hypot(*(np.roll(p, -1, axis=0) - p).T)
+        if lengths.min() < bound:
+            j = int(np.argmin(lengths))
+            raise OutOfRangeError(
+                "feature_too_small",
+                f"the edge starting at vertex {int(ids[j])} is {float(lengths[j]):.3g} long, {why}",
+                float(lengths[j]), bound, polygon=index, vertex=int(ids[j]),
+            )  # fmt: skip
+    P = np.concatenate([p for p, _ in polys])
+    sizes = np.array([len(p) for p, _ in polys])
+    start = np.repeat(np.cumsum(sizes) - sizes, sizes)
+    k = np.arange(len(P))
+    nxt = start + (k - start + 1) % np.repeat(sizes, sizes)
+    segs = shapely.linestrings(np.stack([P, P[nxt]], axis=1))
+    a, b = shapely.STRtree(segs).query(segs, predicate="dwithin", distance=bound)
+    sel = (a < b) & (nxt[a] != b) & (nxt[b] != a)
+    if not sel.any():
+        return
+    a, b = a[sel], b[sel]
+    gap = shapely.distance(segs[a], segs[b])
+    m = int(np.argmin(gap))
+    poly_of = np.repeat(np.arange(len(polys)), sizes)
+    (pa, va), (pb, vb) = ((int(poly_of[e]), int(polys[poly_of[e]][1][e - start[e]])) for e in (a[m], b[m]))
+    raise OutOfRangeError(
+        "feature_too_small",
+        f"the edges starting at vertex {va} of polygon {pa} and at vertex {vb} of polygon {pb} are "
+        f"{float(gap[m]):.3g} apart, {why}",
+        float(gap[m]), bound, polygon=pa, vertex=va,
+    )  # fmt: skip
+
+
 def _scale(raw: list[np.ndarray]) -> float:
     allv = np.concatenate(raw)
     d = float(np.hypot(*(allv.max(axis=0) - allv.min(axis=0))))
-    if d == 0.0 or not math.isfinite(d):
-        raise InvalidObjectError("the object has zero extent" if d == 0.0 else "the object's extent overflows")
+    if d == 0.0:
+        raise InvalidObjectError("the object has zero extent")
+    if d < SIZE_MIN:
+        raise OutOfRangeError(
+            "underflow",
+            f"the object's size {d:.3g} (its bounding-box diagonal) is below the input range (>= {SIZE_MIN:g}): "
+            "products of its coordinate differences underflow",
+            d, SIZE_MIN,
+        )  # fmt: skip
     return d
 
 

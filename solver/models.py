@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, ClassVar, Protocol, Self, runtime_checkable
 import numpy as np
 
 from .cages import CageTable, Kind
+from .errors import InvalidArgumentError
 
 if TYPE_CHECKING:
     from .geometry import CagingObject
@@ -103,7 +104,7 @@ MODELS: dict[str, ModelEntry] = {}
 def register(entry: ModelEntry) -> ModelEntry:
     """Add a model to the registry (its name must be new)."""
     if entry.name in MODELS:
-        raise ValueError(f"a model named {entry.name!r} is registered already")
+        raise InvalidArgumentError(f"a model named {entry.name!r} is registered already")
     MODELS[entry.name] = entry
     return entry
 
@@ -123,5 +124,5 @@ def model_class(name: str) -> type[CageModel]:
     try:
         entry = MODELS[name]
     except KeyError:
-        raise KeyError(f"no model named {name!r}; registered: {sorted(MODELS)}") from None
+        raise InvalidArgumentError(f"no model named {name!r}; registered: {sorted(MODELS)}") from None
     return entry.load()

@@ -56,6 +56,7 @@ import numpy as np
 
 from .convex import ConvexSqueeze, _locate_one
 from .errors import CagingError, InvalidConfigurationError
+from .geometry import COORDINATE_LIMIT, check_coordinates
 from .predicates import EdgeGrid, first_entry, orient2d, strictly_inside
 from .squeeze import squeeze_piece
 from .stretch import stretch_piece
@@ -262,6 +263,13 @@ def _check_finite(W: np.ndarray, off: np.ndarray) -> None:
         raise InvalidConfigurationError(
             "coordinates must be finite (no NaN or inf)", path=path, waypoint=int(bad[0] - off[path])
         )
+    far = check_coordinates(W)
+    if far >= 0:
+        path = int(np.searchsorted(off, far, side="right") - 1)
+        raise InvalidConfigurationError(
+            f"a finger coordinate is beyond the input range (|coordinate| <= {COORDINATE_LIMIT:g}): overflow",
+            path=path, waypoint=far - int(off[path]),
+        )  # fmt: skip
 
 
 # ============================================================================================ closed form

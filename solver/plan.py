@@ -39,7 +39,8 @@ import numba as nb
 import numpy as np
 
 from .convex import ConvexSqueeze, _element_distance, _project_on_element
-from .errors import CagingError, InvalidConfigurationError
+from .errors import CagingError, InvalidArgumentError, InvalidConfigurationError
+from .geometry import check_coordinates
 from .paths import PathCheckResult, check_paths
 from .predicates import closest_point_on_segment, first_entry, first_entry_kernel, point_segment_distance
 from .stretch import _dist, _fly, _pidx, _receding, stretch_piece
@@ -99,19 +100,21 @@ def _placement(x: Any, name: str) -> np.ndarray:
         raise InvalidConfigurationError(f"{name} must have shape (2, 2) as [[ux, uy], [vx, vy]], got {a.shape}")
     if not np.isfinite(a).all():
         raise InvalidConfigurationError(f"{name} coordinates must be finite (no NaN or inf)")
+    if check_coordinates(a[None]) >= 0:
+        raise InvalidConfigurationError(f"{name}: a finger coordinate is beyond the input range: overflow")
     return a
 
 
 def plan_path(analysis: Any, start: Any, goal: Any, problem: str = "squeeze") -> PathPlan:
     """See :meth:`solver.Analysis.plan_path`."""
     if problem not in ("squeeze", "stretch"):
-        raise ValueError(f"problem must be 'squeeze' or 'stretch', got {problem!r}")
+        raise InvalidArgumentError(f"problem must be 'squeeze' or 'stretch', got {problem!r}")
     s = _placement(start, "start")
     g = _placement(goal, "goal")
     model = analysis.squeeze if problem == "squeeze" else analysis.stretch
     if model is None:
-        raise ValueError(f"the {problem} problem was not analysed ({'maximal' if problem == 'squeeze' else 'minimal'}"
-                         "=False)")  # fmt: skip
+        flag = "maximal" if problem == "squeeze" else "minimal"
+        raise InvalidArgumentError(f"the {problem} problem was not analysed ({flag}=False)")
     q = analysis.query(np.stack([s, g]))
     ids = q.maximal_cage_id if problem == "squeeze" else q.minimal_cage_id
     cs, cg = int(ids[0]), int(ids[1])

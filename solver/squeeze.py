@@ -40,7 +40,7 @@ import numba as nb
 import numpy as np
 
 from .cages import CageTable, Kind, canonical_grasps, form_cages, offer_grasp
-from .errors import LimitExceededError
+from .errors import InvalidArgumentError, LimitExceededError
 from .geometry import CagingObject
 from .predicates import (
     EPS_REL,
@@ -638,7 +638,7 @@ class EdgePairSqueeze:
     ) -> Self:
         """Generate the piece graph (IV.5, V.2), propagate δ (V.3) and form the cages (V.4)."""
         if transitions not in ("basic", "complete"):
-            raise ValueError(f"transitions must be 'basic' or 'complete', got {transitions!r}")
+            raise InvalidArgumentError(f"transitions must be 'basic' or 'complete', got {transitions!r}")
         n = obj.n_vertices
         if n > MAX_VERTICES:
             raise LimitExceededError("vertices for the edge-pair squeeze", n, MAX_VERTICES)

@@ -19,6 +19,7 @@ import triangle
 
 from .errors import CagingError
 from .geometry import CagingObject
+from .predicates import orient2d
 from .propagate import _find
 
 __all__ = ["ConvexPartition", "partition_free_space", "SEGMENT", "RAY"]
@@ -73,7 +74,11 @@ def partition_free_space(obj: CagingObject) -> ConvexPartition:
     seg_obj = np.stack([np.arange(obj.n_vertices), obj.nxt], axis=1) + 4
     seg_frame = np.array([[0, 1], [1, 2], [2, 3], [3, 0]])
     holes = np.array([shapely.Polygon(p).point_on_surface().coords[0] for p in obj.polygons])
-    out = triangle.triangulate({"vertices": V, "segments": np.concatenate([seg_frame, seg_obj]), "holes": holes}, "pQn")
+    pslg = {"vertices": V, "segments": np.concatenate([seg_frame, seg_obj]), "holes": holes}
+    try:
+        out = triangle.triangulate(pslg, "pQn")
+    except RuntimeError as exc:  # Triangle's own failure: the solver raises only its own types
+        raise CagingError(f"triangulating the free space failed: {exc}") from None
     P = np.asarray(out["vertices"], dtype=np.float64)
     T = np.asarray(out["triangles"], dtype=np.int64)
     N = np.asarray(out["neighbors"], dtype=np.int64)
@@ -106,11 +111,6 @@ def _hertel_mehlhorn(P: np.ndarray, T: np.ndarray, N: np.ndarray):
 
 
 @nb.njit(cache=True)
-def _orient(ax, ay, bx, by, cx, cy):
-    return (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
-
-
-@nb.njit(cache=True)
 def _hm_merge(P, org, dst, nxt, prv, twin, face, alive):
     for h in range(len(org)):
         t = twin[h]
@@ -122,9 +122,9 @@ def _hm_merge(P, org, dst, nxt, prv, twin, face, alive):
         na = dst[nxt[t]]
         pb = org[prv[t]]
         nb_ = dst[nxt[h]]
-        if _orient(P[pa, 0], P[pa, 1], P[a, 0], P[a, 1], P[na, 0], P[na, 1]) < 0:
+        if orient2d(P[pa, 0], P[pa, 1], P[a, 0], P[a, 1], P[na, 0], P[na, 1]) < 0:
             continue
-        if _orient(P[pb, 0], P[pb, 1], P[b, 0], P[b, 1], P[nb_, 0], P[nb_, 1]) < 0:
+        if orient2d(P[pb, 0], P[pb, 1], P[b, 0], P[b, 1], P[nb_, 0], P[nb_, 1]) < 0:
             continue
         ph, nh, pt, ntw = prv[h], nxt[h], prv[t], nxt[t]
         nxt[ph] = ntw

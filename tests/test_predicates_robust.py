@@ -66,13 +66,20 @@ def test_issue_9_regressions(polygons, factor: float, offset: float) -> None:
 
 
 def _sweep(seeds: range, transforms, n: int) -> None:
-    for _name, family in sorted(FAMILIES.items()):
+    for name, family in sorted(FAMILIES.items()):
         for seed in seeds:
             rng = np.random.default_rng(seed)
             base = family(rng)
             for factor, offset in transforms:
                 for k45 in range(8):
-                    _check_against_shapely(transformed(base, k45, factor, offset), seed=seed * 8 + k45, n=n)
+                    polygons = transformed(base, k45, factor, offset)
+                    try:
+                        make_object(polygons)
+                    except solver.OutOfRangeError as exc:
+                        # only a hair-thin gap far from the origin may fall below the coordinates' precision
+                        assert exc.cause == "feature_too_small" and offset and name == "near_touching", exc
+                        continue
+                    _check_against_shapely(polygons, seed=seed * 8 + k45, n=n)
 
 
 def test_point_in_object_families() -> None:
