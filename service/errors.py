@@ -88,7 +88,8 @@ def limit_code(limit: object) -> str:
 
 
 def solver_error(exc: Exception) -> ApiError:
-    """A 422 for the solver's ``InvalidObjectError`` / ``LimitExceededError`` / ``InvalidConfigurationError``,
+    """A 422 for the solver's ``InvalidObjectError`` / ``LimitExceededError`` / ``OutOfRangeError`` /
+    ``InvalidConfigurationError``,
     and ``UnsupportedError`` (code ``unsupported``: a valid request this solver does not compute, such as the
     minimal cages of a mesh, or a mesh whose free space TetGen cannot tetrahedralise)."""
     to_dict = getattr(exc, "to_dict", None)
@@ -99,6 +100,8 @@ def solver_error(exc: Exception) -> ApiError:
     elif "limit" in fields:
         code = "limit_exceeded"
         fields["limit"] = limit_code(fields["limit"])
+    elif "cause" in fields:  # solver.OutOfRangeError: outside the input range (overflow, underflow, ...)
+        code = "out_of_range"
     elif "index" in fields or hasattr(exc, "index"):
         code = "invalid_configuration"
         fields.setdefault("index", getattr(exc, "index", None))
