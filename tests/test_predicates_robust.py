@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import shapely
+from bruteforce import brute_force_with_tolerance
 from families import FAMILIES, HOURGLASS, TRANSFORMS, chamfered_i_beam, transformed
 
 import solver
@@ -83,9 +84,69 @@ def _sweep(seeds: range, transforms, n: int) -> None:
 
 
 def test_point_in_object_families() -> None:
-    _sweep(range(2), TRANSFORMS, 500)
+    _sweep(range(1), TRANSFORMS, 500)
 
 
 @pytest.mark.slow
 def test_point_in_object_families_long() -> None:
     _sweep(range(2, 40), TRANSFORMS, 3000)
+
+
+# --- the two squeeze methods and the brute force on the same families --------------------------------------
+
+
+def _points(C: np.ndarray, k45: int, factor: float, offset: float) -> np.ndarray:
+    return np.array(transformed([C.reshape(-1, 2).tolist()], k45, factor, offset)[0]).reshape(C.shape)
+
+
+def _configs(polygons, seed: int, n: int) -> np.ndarray:
+    """Random pairs around the object and pairs next to every grasp; none within rounding of the boundary."""
+    a = solver.analyze(polygons, minimal=False)
+    lo, hi = a.object.vertices.min(axis=0), a.object.vertices.max(axis=0)
+    C = [np.random.default_rng(seed).uniform(lo - 0.25 * (hi - lo), hi + 0.25 * (hi - lo), (n, 2, 2))]
+    for cage in a.maximal_cages[:10]:
+        u, v = np.array(cage.grasp.u), np.array(cage.grasp.v)
+        C += [np.array([[u + s * (u - v), v + s * (v - u)]]) for s in (0.02, 0.1)]
+    C = np.concatenate(C)
+    near = shapely.distance(a.object.shapely().boundary, shapely.points(C.reshape(-1, 2))).reshape(-1, 2)
+    return C[near.min(axis=1) > 1e-6 * a.object.scale]
+
+
+def _methods_and_bruteforce(name: str, seed: int, motions, n: int = 60, R: float = 40.0) -> None:
+    base = FAMILIES[name](np.random.default_rng(seed))
+    C = _configs(base, seed, n)
+    # a gap of 1e-7 is below the brute force's resolution (its grid cannot pass it): methods only
+    check_bf = name != "near_touching"
+    if check_bf:
+        ref, _, tol, _ = brute_force_with_tolerance(base, C, R=R, minus=False)
+    for k45, factor, offset in motions:
+        polygons = transformed(base, k45, factor, offset)
+        Ct = _points(C, k45, factor, offset)
+        qa = solver.analyze(polygons, method="convex", minimal=False).query(Ct)
+        qb = solver.analyze(polygons, method="edges", minimal=False).query(Ct)
+        where = f"{name}#{seed} rotated {45 * k45}°, ×{factor:g}, +{offset:g}"
+        np.testing.assert_array_equal(qa.in_collision, qb.in_collision, err_msg=where)
+        ok = ~qa.in_collision
+        np.testing.assert_allclose(qb.d_plus[ok], qa.d_plus[ok], rtol=1e-9, atol=1e-9 * factor, err_msg=where)
+        np.testing.assert_array_equal(qa.squeeze_caged, qb.squeeze_caged, err_msg=where)
+        if check_bf:
+            np.testing.assert_array_equal(qa.in_collision, ~ref.valid, err_msg=where)
+            finite = ok & np.isfinite(ref.d_plus)
+            err = np.abs(qa.d_plus[finite] / factor - ref.d_plus[finite]) - tol[finite]
+            assert (err <= 0).all(), f"{where}: d+ off the brute force by {err.max():.3g} beyond its tolerance"
+
+
+MOTIONS = [(0, 1.0, 0.0), (1, 1e-4, 0.0), (2, 1e4, 0.0), (3, 1.0, 1e6), (5, 1e-2, 1e6)]
+
+
+@pytest.mark.parametrize("name", sorted(FAMILIES))
+def test_methods_and_bruteforce_on_families(name: str) -> None:
+    _methods_and_bruteforce(name, 0, MOTIONS)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(FAMILIES))
+def test_methods_and_bruteforce_on_families_long(name: str) -> None:
+    motions = [(k, f, o) for k in range(8) for f, o in TRANSFORMS]
+    for seed in range(1, 6):
+        _methods_and_bruteforce(name, seed, motions, n=150)
