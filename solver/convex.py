@@ -20,7 +20,7 @@ import numpy as np
 
 from .cages import CageGroups, CageTable, Kind, canonical_grasps, form_cages, offer_grasp
 from .geometry import CagingObject
-from .predicates import EdgeGrid, point_segment_distance, segment_segment_distance
+from .predicates import EdgeGrid, orient2d, point_segment_distance, segment_segment_distance
 from .propagate import bottleneck
 from .triangulate import RAY, ConvexPartition, partition_free_space
 
@@ -390,12 +390,11 @@ def _bucket_triangles(X, lo, h, n, out, cell_tris, counting):
                 for k in range(3):
                     ax, ay = xs[k], ys[k]
                     bx, by = xs[(k + 1) % 3], ys[(k + 1) % 3]
-                    ex, ey = bx - ax, by - ay
                     # the triangle lies left of each CCW edge: the cell is separated if all corners are right
-                    c1 = ex * (y0 - ay) - ey * (x0 - ax)
-                    c2 = ex * (y0 - ay) - ey * (x1 - ax)
-                    c3 = ex * (y1 - ay) - ey * (x0 - ax)
-                    c4 = ex * (y1 - ay) - ey * (x1 - ax)
+                    c1 = orient2d(ax, ay, bx, by, x0, y0)
+                    c2 = orient2d(ax, ay, bx, by, x1, y0)
+                    c3 = orient2d(ax, ay, bx, by, x0, y1)
+                    c4 = orient2d(ax, ay, bx, by, x1, y1)
                     if c1 < 0 and c2 < 0 and c3 < 0 and c4 < 0:
                         sep = True
                         break
@@ -407,6 +406,17 @@ def _bucket_triangles(X, lo, h, n, out, cell_tris, counting):
                 else:
                     cell_tris[out[c]] = t
                     out[c] += 1
+
+
+@nb.njit(cache=True)
+def _triangle_contains(X, t, px, py) -> bool:
+    """Is p in the closed CCW triangle t (rows of X: x0, y0, x1, y1, x2, y2)? Exact."""
+    for m in range(3):
+        ax, ay = X[t, 2 * m], X[t, 2 * m + 1]
+        bx, by = X[t, (2 * m + 2) % 6], X[t, (2 * m + 3) % 6]
+        if orient2d(ax, ay, bx, by, px, py) < 0.0:
+            return False
+    return True
 
 
 @nb.njit(cache=True)
@@ -434,11 +444,12 @@ def _locate_one(X, tri_cell, lo, h, n, cell_start, cell_tris, center, half, n_in
             ex, ey = bx - ax, by - ay
             le = math.hypot(ex, ey)
             score = min(score, (ex * (py - ay) - ey * (px - ax)) / le)  # signed distance, inside > 0
-        if score > best_score:
+        if _triangle_contains(X, t, px, py):  # exact: p in the closed triangle
+            best = t
+            break
+        if score > best_score:  # else the nearest triangle (p in the object, within rounding of a cell)
             best_score = score
             best = t
-            if score >= 0.0:
-                break
     if best < 0:
         return -1
     return tri_cell[best]

@@ -48,6 +48,7 @@ from .predicates import (
     _enters_at_vertex,
     closest_point_on_segment,
     first_entry_kernel,
+    orient2d,
     point_segment_distance,
     segment_segment_distance,
 )
@@ -324,7 +325,7 @@ def _complete_flights(i, v, V, nxt, prv, cone, ang, off, theta, edge, cnt_v, fil
     px, py = V[i, 0], V[i, 1]
     qx, qy = V[nxt[i], 0], V[nxt[i], 1]
     a0, a1 = ang[i, v], ang[nxt[i], v]
-    swapped = (px - vx) * (qy - vy) - (py - vy) * (qx - vx) < 0.0
+    swapped = orient2d(vx, vy, px, py, qx, qy) < 0.0
     if swapped:
         a0, a1 = a1, a0
     if a1 < a0:
