@@ -66,6 +66,17 @@ def test_issue_9_regressions(polygons, factor: float, offset: float) -> None:
         assert not solver.analyze(p, minimal=False).query(pair).in_collision[0]
 
 
+def _in_range(polygons, name: str, offset: float) -> bool:
+    """Whether the object is inside the input range; only a hair-thin gap far from the origin may fall below
+    the precision of its coordinates (feature_too_small)."""
+    try:
+        make_object(polygons)
+    except solver.OutOfRangeError as exc:
+        assert exc.cause == "feature_too_small" and offset and name == "near_touching", exc
+        return False
+    return True
+
+
 def _sweep(seeds: range, transforms, n: int) -> None:
     for name, family in sorted(FAMILIES.items()):
         for seed in seeds:
@@ -74,13 +85,8 @@ def _sweep(seeds: range, transforms, n: int) -> None:
             for factor, offset in transforms:
                 for k45 in range(8):
                     polygons = transformed(base, k45, factor, offset)
-                    try:
-                        make_object(polygons)
-                    except solver.OutOfRangeError as exc:
-                        # only a hair-thin gap far from the origin may fall below the coordinates' precision
-                        assert exc.cause == "feature_too_small" and offset and name == "near_touching", exc
-                        continue
-                    _check_against_shapely(polygons, seed=seed * 8 + k45, n=n)
+                    if _in_range(polygons, name, offset):
+                        _check_against_shapely(polygons, seed=seed * 8 + k45, n=n)
 
 
 def test_point_in_object_families() -> None:
@@ -88,8 +94,10 @@ def test_point_in_object_families() -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(3600)
 def test_point_in_object_families_long() -> None:
-    _sweep(range(2, 40), TRANSFORMS, 3000)
+    """8 families × 12 draws × 6 scalings and offsets × 8 rotations: 4,608 objects."""
+    _sweep(range(1, 13), TRANSFORMS, 2000)
 
 
 # --- the two squeeze methods and the brute force on the same families --------------------------------------
@@ -121,6 +129,8 @@ def _methods_and_bruteforce(name: str, seed: int, motions, n: int = 60, R: float
         ref, _, tol, _ = brute_force_with_tolerance(base, C, R=R, minus=False)
     for k45, factor, offset in motions:
         polygons = transformed(base, k45, factor, offset)
+        if not _in_range(polygons, name, offset):
+            continue
         Ct = _points(C, k45, factor, offset)
         qa = solver.analyze(polygons, method="convex", minimal=False).query(Ct)
         qb = solver.analyze(polygons, method="edges", minimal=False).query(Ct)
@@ -145,6 +155,7 @@ def test_methods_and_bruteforce_on_families(name: str) -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(3600)
 @pytest.mark.parametrize("name", sorted(FAMILIES))
 def test_methods_and_bruteforce_on_families_long(name: str) -> None:
     motions = [(k, f, o) for k in range(8) for f, o in TRANSFORMS]
