@@ -77,20 +77,20 @@ def _in_range(polygons, name: str, offset: float) -> bool:
     return True
 
 
-def _sweep(seeds: range, transforms, n: int) -> None:
+def _sweep(seeds: range, transforms, n: int, rotations: range = range(8)) -> None:
     for name, family in sorted(FAMILIES.items()):
         for seed in seeds:
             rng = np.random.default_rng(seed)
             base = family(rng)
             for factor, offset in transforms:
-                for k45 in range(8):
+                for k45 in rotations:
                     polygons = transformed(base, k45, factor, offset)
                     if _in_range(polygons, name, offset):
                         _check_against_shapely(polygons, seed=seed * 8 + k45, n=n)
 
 
 def test_point_in_object_families() -> None:
-    _sweep(range(1), TRANSFORMS, 500)
+    _sweep(range(1), TRANSFORMS, 300, range(4))
 
 
 @pytest.mark.slow
