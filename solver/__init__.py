@@ -17,6 +17,7 @@ from .errors import (
     LimitExceededError,
     MeshLimitExceededError,
     MissingDependencyError,
+    OutOfRangeError,
     TetrahedralizationError,
     UnsupportedError,
 )
@@ -45,6 +46,7 @@ __all__ = [
     "InvalidObjectError",
     "InvalidFormatError",
     "LimitExceededError",
+    "OutOfRangeError",
     "InvalidMeshError",
     "MeshLimitExceededError",
     "MissingDependencyError",
