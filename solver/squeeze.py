@@ -40,7 +40,7 @@ import numba as nb
 import numpy as np
 
 from .cages import CageTable, Kind, canonical_grasps, form_cages, offer_grasp
-from .errors import LimitExceededError
+from .errors import InvalidArgumentError, LimitExceededError
 from .geometry import CagingObject
 from .predicates import (
     EPS_REL,
@@ -48,6 +48,7 @@ from .predicates import (
     _enters_at_vertex,
     closest_point_on_segment,
     first_entry_kernel,
+    orient2d,
     point_segment_distance,
     segment_segment_distance,
 )
@@ -324,7 +325,7 @@ def _complete_flights(i, v, V, nxt, prv, cone, ang, off, theta, edge, cnt_v, fil
     px, py = V[i, 0], V[i, 1]
     qx, qy = V[nxt[i], 0], V[nxt[i], 1]
     a0, a1 = ang[i, v], ang[nxt[i], v]
-    swapped = (px - vx) * (qy - vy) - (py - vy) * (qx - vx) < 0.0
+    swapped = orient2d(vx, vy, px, py, qx, qy) < 0.0
     if swapped:
         a0, a1 = a1, a0
     if a1 < a0:
@@ -638,7 +639,7 @@ class EdgePairSqueeze:
     ) -> Self:
         """Generate the piece graph (IV.5, V.2), propagate δ (V.3) and form the cages (V.4)."""
         if transitions not in ("basic", "complete"):
-            raise ValueError(f"transitions must be 'basic' or 'complete', got {transitions!r}")
+            raise InvalidArgumentError(f"transitions must be 'basic' or 'complete', got {transitions!r}")
         n = obj.n_vertices
         if n > MAX_VERTICES:
             raise LimitExceededError("vertices for the edge-pair squeeze", n, MAX_VERTICES)
