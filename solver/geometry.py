@@ -364,6 +364,11 @@ def _check_features(polys: list[tuple[np.ndarray, np.ndarray]], scale: float, ma
                 f"the edge starting at vertex {int(ids[j])} is {float(lengths[j]):.3g} long, {why}",
                 float(lengths[j]), bound, polygon=index, vertex=int(ids[j]),
             )  # fmt: skip
+    # GEOS's minimum clearance (the least distance from a vertex to a segment not containing it) is at most every
+    # gap below: well above the bound, no pair of edges need be looked at (the pair query costs 1.5 s on the
+    # 4,000-vertex spiky star, whose spikes' boxes all overlap; the clearance 0.1 s)
+    if shapely.minimum_clearance(MultiPolygon([Polygon(p) for p, _ in polys])) > 2.0 * bound:
+        return
     P = np.concatenate([p for p, _ in polys])
     sizes = np.array([len(p) for p, _ in polys])
     start = np.repeat(np.cumsum(sizes) - sizes, sizes)
