@@ -38,6 +38,7 @@ from service.serialize import (
     cage_rows,
     cages_arrow,
     cages_ndjson,
+    check_batch_size,
     check_path_arrays,
     dumps,
     parse_configurations,
@@ -453,7 +454,7 @@ class Catalog:
         dim = loaded.analysis.dim
         if media_type == ARROW_STREAM:
             configs = _arrow_array(body, "configurations", (2, dim))
-            _batch_size(len(configs), self.settings.max_batch)
+            check_batch_size(len(configs), self.settings.max_batch)
         else:
             configs = parse_configurations(body, self.settings.max_batch, dim)
         result = _answer(loaded.analysis, configs, reject_collisions)
@@ -556,18 +557,6 @@ def _answer(analysis: Any, configs: np.ndarray, reject_collisions: bool) -> Any:
                 indices=bad[:1000].tolist(),
             )
     return result
-
-
-def _batch_size(n: int, max_batch: int) -> None:
-    if n > max_batch:
-        raise ApiError(
-            422,
-            "limit_exceeded",
-            f"batch size is {n}, more than the limit of {max_batch}",
-            limit="batch_size",
-            value=n,
-            maximum=max_batch,
-        )
 
 
 def _arrow_columns(body: bytes) -> dict[str, Any]:

@@ -40,6 +40,7 @@ __all__ = [
     "path_columns",
     "parse_object_queries",
     "parse_paths",
+    "check_batch_size",
     "check_path_arrays",
     "paused_gc",
     "cage_rows",
@@ -389,7 +390,8 @@ def _validated(model: Any, body: bytes) -> Any:
         raise validation_error(exc.errors(include_url=False, include_input=False), strip=None) from None
 
 
-def _batch_limit(n: int, max_batch: int) -> None:
+def check_batch_size(n: int, max_batch: int) -> None:
+    """A 422 ``limit_exceeded`` (``batch_size``) for a batch of more than ``max_batch`` configurations."""
     if n > max_batch:
         raise ApiError(
             422,
@@ -420,7 +422,7 @@ def parse_configurations(body: bytes, max_batch: int, dim: int = 2) -> np.ndarra
 
         batch = _validated(MeshQueryIn if dim == 3 else QueryIn, body)
         arr = np.asarray(batch.configurations, dtype=np.float64).reshape(-1, 2, dim)
-    _batch_limit(len(arr), max_batch)
+    check_batch_size(len(arr), max_batch)
     return arr
 
 
@@ -465,7 +467,7 @@ def _parse_object_queries(body: bytes, max_batch: int, max_objects: int) -> list
             value=len(out),
             maximum=max_objects,
         )
-    _batch_limit(sum(len(a) for _, a in out if isinstance(a, np.ndarray)), max_batch)
+    check_batch_size(sum(len(a) for _, a in out if isinstance(a, np.ndarray)), max_batch)
     return out
 
 
