@@ -398,22 +398,24 @@ def _test_cell(V, nxt, prv, cell_edges, s0, s1, ox, oy, dx, dy, tmin, skip, tol,
         ax, ay = V[e, 0], V[e, 1]
         bx, by = V[nxt[e], 0], V[nxt[e], 1]
         ex, ey = bx - ax, by - ay
-        le = math.hypot(ex, ey)
         denom = _cross(dx, dy, ex, ey)
         if (
             denom < -tol and e != skip and nxt[e] != skip
         ):  # transversal and front-facing: a proper entry through the edge's interior
             t = _cross(ax - ox, ay - oy, ex, ey) / denom
-            s = _cross(ax - ox, ay - oy, dx, dy) / denom
-            if t >= tmin and t < best_t and s * le > tol and (1.0 - s) * le > tol:
-                best_t = t
-                best_e = e
+            if t >= tmin and t < best_t:  # (the costlier tests only for a nearer candidate)
+                s = _cross(ax - ox, ay - oy, dx, dy) / denom
+                le = math.hypot(ex, ey)
+                if s * le > tol and (1.0 - s) * le > tol:
+                    best_t = t
+                    best_e = e
         # the edge's start vertex, if it lies on the ray
         if e != skip:
             rx, ry = ax - ox, ay - oy
             t = rx * dx + ry * dy
-            on_ray = t >= tmin and t < best_t and abs(_cross(dx, dy, rx, ry)) <= tol
-            if on_ray and _enters_at_vertex(V, nxt, prv, e, dx, dy):
+            if t >= tmin and t < best_t and abs(_cross(dx, dy, rx, ry)) <= tol and _enters_at_vertex(
+                V, nxt, prv, e, dx, dy
+            ):
                 best_t = t
                 best_e = e if denom < 0 else prv[e]
     return best_t, best_e

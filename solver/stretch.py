@@ -517,39 +517,57 @@ class VertexPairStretch:
         )  # fmt: skip
 
 
-@nb.njit(cache=True)
-def _caging_pairs(V, n, tol, node_of, node_d):
-    """The vertex pairs p < q (states in increasing order) whose separation exceeds their node's finite δ⁻ by
-    more than tol, in one pass over the pairs: (state, p, q, separation, δ⁻)."""
-    size = 1024
-    cand = np.empty(size, dtype=np.int64)
-    P = np.empty(size, dtype=np.int64)
-    Q = np.empty(size, dtype=np.int64)
-    sep = np.empty(size, dtype=np.float64)
-    dl = np.empty(size, dtype=np.float64)
-    m = 0
-    for i in range(n):
-        for j in range(i + 1, n):
-            s = _pidx(i, j, n)
-            d = node_d[node_of[s]]
-            if not math.isfinite(d):
+@nb.njit(cache=True, parallel=True)
+def _caging_rows(V, n, tol, node_of, node_d, mask, counts):
+    """mask[s] for the pairs p < q whose separation exceeds their node's finite δ⁻ by more than tol; counts[p]
+    their number per row p."""
+    for k in nb.prange((n + 1) // 2):  # rows k and n-1-k together: balanced work per iteration
+        for r in range(2):
+            i = np.int64(k) if r == 0 else np.int64(n - 1) - np.int64(k)
+            if r == 1 and i == k:
                 continue
-            w = _dist(V, i, j)
-            if w > d + tol:
-                if m == size:
-                    size *= 2
-                    cand, P, Q = _grown(cand, size), _grown(P, size), _grown(Q, size)
-                    sep, dl = _grown(sep, size), _grown(dl, size)
-                cand[m], P[m], Q[m], sep[m], dl[m] = s, i, j, w, d
-                m += 1
-    return cand[:m].copy(), P[:m].copy(), Q[:m].copy(), sep[:m].copy(), dl[:m].copy()
+            s = _pidx(i, i, n)  # the row's states {i, j}, j > i, follow {i, i} in order
+            m = 0
+            for j in range(i + 1, n):
+                s += 1
+                d = node_d[node_of[s]]
+                hit = math.isfinite(d) and _dist(V, i, j) > d + tol
+                mask[s] = hit
+                m += hit
+            counts[i] = m
 
 
-@nb.njit(cache=True)
-def _grown(a, size):
-    out = np.empty(size, dtype=a.dtype)
-    out[: a.shape[0]] = a
-    return out
+@nb.njit(cache=True, parallel=True)
+def _caging_fill(V, n, node_of, node_d, mask, offsets, cand, P, Q, sep, dl):
+    for k in nb.prange((n + 1) // 2):
+        for r in range(2):
+            i = np.int64(k) if r == 0 else np.int64(n - 1) - np.int64(k)
+            if r == 1 and i == k:
+                continue
+            s = _pidx(i, i, n)
+            m = offsets[i]
+            for j in range(i + 1, n):
+                s += 1
+                if mask[s]:
+                    cand[m], P[m], Q[m], sep[m], dl[m] = s, i, j, _dist(V, i, j), node_d[node_of[s]]
+                    m += 1
+
+
+def _caging_pairs(
+    V: np.ndarray, n: int, tol: float, node_of: np.ndarray, node_d: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The vertex pairs p < q (states in increasing order) whose separation exceeds their node's finite δ⁻ by
+    more than tol, row-parallel in two passes: (state, p, q, separation, δ⁻)."""
+    mask = np.zeros(len(node_of), dtype=np.bool_)
+    counts = np.zeros(n, dtype=np.int64)
+    _caging_rows(V, n, tol, node_of, node_d, mask, counts)
+    offsets = np.zeros(n, dtype=np.int64)
+    np.cumsum(counts[:-1], out=offsets[1:])
+    m = int(counts.sum())
+    cand, P, Q = (np.empty(m, dtype=np.int64) for _ in range(3))
+    sep, dl = np.empty(m, dtype=np.float64), np.empty(m, dtype=np.float64)
+    _caging_fill(V, n, node_of, node_d, mask, offsets, cand, P, Q, sep, dl)
+    return cand, P, Q, sep, dl
 
 
 def _cages(
