@@ -413,8 +413,11 @@ def _test_cell(V, nxt, prv, cell_edges, s0, s1, ox, oy, dx, dy, tmin, skip, tol,
         if e != skip:
             rx, ry = ax - ox, ay - oy
             t = rx * dx + ry * dy
-            if t >= tmin and t < best_t and abs(_cross(dx, dy, rx, ry)) <= tol and _enters_at_vertex(
-                V, nxt, prv, e, dx, dy
+            if (
+                t >= tmin
+                and t < best_t
+                and abs(_cross(dx, dy, rx, ry)) <= tol
+                and _enters_at_vertex(V, nxt, prv, e, dx, dy)
             ):
                 best_t = t
                 best_e = e if denom < 0 else prv[e]
