@@ -258,11 +258,14 @@ def _transitions(V, nxt, K1, K2, node_of, offsets, fill, A, B, C, counts):
     for i in nb.prange(n):
         k = offsets[i]
         px, py = V[i, 0], V[i, 1]
+        row = np.empty(n, dtype=node_of.dtype)  # the nodes of the pairs {i, e}: one gather, each read twice
+        for e in range(n):
+            row[e] = node_of[_pidx(i, e, n)]
         for e in range(n):
             b = nxt[e]
             if e == i or b == i:
                 continue
-            na, nb_ = node_of[_pidx(i, e, n)], node_of[_pidx(i, b, n)]
+            na, nb_ = row[e], row[b]
             if na == nb_:
                 continue
             if fill:
