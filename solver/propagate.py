@@ -10,6 +10,8 @@ Two ways compute the same values (they are chosen among the costs and the initia
 component taking the cost of the transition that first joins it to a source — and :func:`bottleneck_dijkstra`
 is the thesis's min–max Dijkstra (kept as the reference the tests compare with). The cage grouping is then
 one pass over the transitions whose ends share δ (:func:`_cage_roots`), as the Dijkstra does while it runs.
+Kruskal's order comes from one uint64 sort of cut cost keys packed with the indices (:func:`packed_sort`, several
+times faster than ``np.argsort``); the few runs of tied cut keys are put in exact order as the pass reads them.
 """
 
 from __future__ import annotations
@@ -17,7 +19,16 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-__all__ = ["bottleneck", "bottleneck_dijkstra", "bottleneck_csr", "bottleneck_sorted", "bottleneck_pairs", "to_csr"]
+__all__ = [
+    "argsort_values",
+    "bottleneck",
+    "bottleneck_dijkstra",
+    "bottleneck_csr",
+    "bottleneck_sorted",
+    "bottleneck_pairs",
+    "packed_sort",
+    "to_csr",
+]
 
 
 def to_csr(n_nodes: int, a: np.ndarray, b: np.ndarray, cost: np.ndarray):
@@ -53,7 +64,12 @@ def bottleneck(
     b = np.ascontiguousarray(b)
     cost = np.ascontiguousarray(cost, dtype=np.float64)
     delta = np.ascontiguousarray(init, dtype=np.float64).copy()
-    return bottleneck_sorted(np.argsort(cost), a, b, cost, delta, tol)
+    n = len(delta)
+    parent = np.arange(n, dtype=np.int32 if n < 2**31 else np.int64)
+    packed, ib, exact = packed_sort(cost)
+    _kruskal(packed, ib, exact, a, b, 0, cost, delta, parent)
+    del packed
+    return _roots(a, b, 0, cost, delta, parent, tol)
 
 
 def bottleneck_sorted(
@@ -80,16 +96,17 @@ def bottleneck_pairs(
     a = np.ascontiguousarray(a, dtype=np.int64)
     b = np.ascontiguousarray(b, dtype=np.int64)
     parent = np.arange(len(delta), dtype=np.int32 if len(delta) < 2**31 else np.int64)
-    order = np.argsort(flat)
-    _kruskal(order, a, b, n_cells, flat, delta, parent)
-    del order  # the largest array of the propagation: gone before the cage pass
+    packed, ib, exact = packed_sort(flat)
+    _kruskal(packed, ib, exact, a, b, n_cells, flat, delta, parent)
+    del packed  # the largest array of the propagation: gone before the cage pass
     return _roots(a, b, n_cells, flat, delta, parent, tol)
 
 
 def _sorted(order, a, b, r, cost, delta, tol):
     n = len(delta)
     parent = np.arange(n, dtype=np.int32 if n < 2**31 else np.int64)
-    _kruskal(order, a, b, r, cost, delta, parent)
+    order = np.ascontiguousarray(order, dtype=np.uint64)  # a packed order of bare indices (ib = 63), exact
+    _kruskal(order, 63, True, a, b, r, cost, delta, parent)
     return _roots(a, b, r, cost, delta, parent, tol)
 
 
@@ -268,10 +285,12 @@ def _ends(e, a, b, r):
 
 
 @nb.njit(cache=True)
-def _kruskal(order, a, b, r, cost, delta, parent):
+def _kruskal(packed, ib, exact, a, b, r, cost, delta, parent):
     """δ by Kruskal's order over explicit transitions (a[k], b[k], cost[k]); sources are the finite ``delta``.
 
-    A source with initial value x is a transition of cost x from a virtual source, merged into the same order.
+    The transitions come in :func:`packed_sort`'s order (a run of equal cut keys is put in exact order here,
+    unless ``exact``). A source with initial value x is a transition of cost x from a virtual source, merged
+    into the same order.
     """
     n = delta.shape[0]
     nxt = np.arange(n).astype(parent.dtype)
@@ -281,18 +300,31 @@ def _kruskal(order, a, b, r, cost, delta, parent):
     init = delta[src].copy()
     for i in range(n):
         delta[i] = np.inf
+    mask = np.uint64((1 << ib) - 1)
+    m = packed.shape[0]
+    run = np.empty(0, dtype=np.int64)
     done = 0
     s = 0
-    for k in range(order.shape[0]):
-        e = order[k]
-        t = cost[e]
-        while s < src.shape[0] and init[s] <= t:
-            done += _source(parent, nxt, sourced, delta, src[s], init[s])
-            s += 1
-        if done == n:
-            return
-        p, q = _ends(e, a, b, r)
-        done += _join(parent, nxt, sourced, delta, p, q, t)
+    i = 0
+    while i < m:
+        j = i + 1 if exact else _run_end(packed, i, ib)
+        if j - i > run.shape[0]:
+            run = np.empty(2 * (j - i), dtype=np.int64)
+        for k in range(i, j):
+            run[k - i] = np.int64(packed[k] & mask)
+        if j - i > 1:
+            _order_run(run[: j - i], cost)
+        for k in range(j - i):
+            e = run[k]
+            t = cost[e]
+            while s < src.shape[0] and init[s] <= t:
+                done += _source(parent, nxt, sourced, delta, src[s], init[s])
+                s += 1
+            if done == n:
+                return
+            p, q = _ends(e, a, b, r)
+            done += _join(parent, nxt, sourced, delta, p, q, t)
+        i = j
     while s < src.shape[0]:
         done += _source(parent, nxt, sourced, delta, src[s], init[s])
         s += 1
@@ -319,3 +351,95 @@ def _cage_roots(a, b, r, cost, delta, parent, tol):
             rq = _find(parent, q)
             if rp != rq:
                 parent[max(rp, rq)] = min(rp, rq)
+
+
+# --- sorting float keys -----------------------------------------------------------------------------------
+
+
+def packed_sort(x: np.ndarray) -> tuple[np.ndarray, int, bool]:
+    """The indices of the float64 array ``x`` (no NaN) sorted by value, packed in a uint64 array: index
+    ``p & (2**ib - 1)`` under an order-preserving cut of the value's bit pattern in the upper bits.
+
+    ``np.argsort`` is several times slower than ``np.sort``, hence one uint64 sort. Returns (packed, ib, exact):
+    unless ``exact``, runs of equal cut keys (``p >> ib``) may hold distinct values out of order, and the user
+    puts them in order (:func:`argsort_values`, or :func:`_kruskal` while it reads the costs anyway)."""
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    n = len(x)
+    ib = max(1, int(n - 1).bit_length())
+    packed = np.empty(n, dtype=np.uint64)
+    if n == 0:
+        return packed, ib, True
+    lo, hi = _key_range(x)
+    shift = max(0, int(hi - lo).bit_length() - (64 - ib))
+    _pack(x, np.uint64(lo), shift, ib, packed)
+    packed.sort()
+    return packed, ib, shift == 0
+
+
+@nb.njit(cache=True)
+def _key_range(x):  # pragma: no cover - numba
+    xs = x.view(np.uint64)
+    lo = np.uint64(0xFFFFFFFFFFFFFFFF)
+    hi = np.uint64(0)
+    top = np.uint64(1 << 63)
+    for i in range(xs.shape[0]):
+        b = xs[i]
+        k = ~b if b >> np.uint64(63) else b | top
+        lo = min(lo, k)
+        hi = max(hi, k)
+    return lo, hi
+
+
+@nb.njit(cache=True)
+def _pack(x, lo, shift, ib, out):  # pragma: no cover - numba
+    xs = x.view(np.uint64)
+    top = np.uint64(1 << 63)
+    sh = np.uint64(shift)
+    sb = np.uint64(ib)
+    for i in range(xs.shape[0]):
+        b = xs[i]
+        k = ~b if b >> np.uint64(63) else b | top
+        out[i] = (((k - lo) >> sh) << sb) | np.uint64(i)
+
+
+def argsort_values(x: np.ndarray) -> np.ndarray:
+    """An argsort of the float64 array ``x`` (ascending, no NaN; the order among equal values unspecified),
+    by :func:`packed_sort`: exact, the order of distinct values is theirs."""
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    packed, ib, exact = packed_sort(x)
+    order = (packed & np.uint64((1 << ib) - 1)).astype(np.int64)
+    if not exact:
+        _exact_runs(packed, order, x, ib)
+    return order
+
+
+@nb.njit(cache=True)
+def _run_end(packed, i, ib):  # pragma: no cover - numba
+    """The end of the run of equal cut keys that starts at i."""
+    c = packed[i] >> np.uint64(ib)
+    j = i + 1
+    while j < packed.shape[0] and packed[j] >> np.uint64(ib) == c:
+        j += 1
+    return j
+
+
+@nb.njit(cache=True)
+def _order_run(run, x):  # pragma: no cover - numba
+    """Sort the indices ``run`` (in place) by ``x``; nothing to do when they all hold one value (a tie)."""
+    x0 = x[run[0]]
+    for p in range(1, run.shape[0]):
+        if x[run[p]] != x0:
+            run[:] = run[np.argsort(x[run], kind="mergesort")]
+            return
+
+
+@nb.njit(cache=True)
+def _exact_runs(packed, order, x, ib):  # pragma: no cover - numba
+    """Sort each run of equal cut keys of ``order`` by the values."""
+    n = packed.shape[0]
+    i = 0
+    while i < n:
+        j = _run_end(packed, i, ib)
+        if j - i > 1:
+            _order_run(order[i:j], x)
+        i = j

@@ -1,5 +1,6 @@
 """Kruskal's order (``bottleneck``) gives the min–max Dijkstra's values and cage roots exactly, on random graphs
-(ties, negated costs, several sources with their own values, unreachable nodes), and on pair graphs."""
+(ties, costs a few ulps apart, negated costs, several sources with their own values, unreachable nodes), and on
+pair graphs; the packed sort behind it is an exact argsort."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from solver.propagate import bottleneck, bottleneck_dijkstra, bottleneck_pairs
+from solver.propagate import argsort_values, bottleneck, bottleneck_dijkstra, bottleneck_pairs
 
 
 def _graph(seed: int):
@@ -16,6 +17,9 @@ def _graph(seed: int):
     m = int(rng.integers(0, 4 * n))
     a, b = rng.integers(0, n, m), rng.integers(0, n, m)
     cost = rng.integers(0, 6, m).astype(float) if seed % 2 else rng.random(m)  # many ties, or none
+    if seed % 7 == 0:  # distinct values that share their leading bits: the packed sort's cut keys tie
+        near = 1.0 + rng.integers(0, 40, m) * np.finfo(float).eps
+        cost = np.where(rng.random(m) < 0.8, near, rng.random(m) * 1e6)  # (a wide range: keys are cut)
     if seed % 3 == 0:
         cost = -cost  # the stretch problem propagates negated costs
     init = np.full(n, np.inf)
@@ -59,3 +63,19 @@ def test_pair_graph_equals_explicit_graph(seed: int) -> None:
     d2, r2 = bottleneck_dijkstra(n, a, b, cost.ravel(), init, 0.5)
     np.testing.assert_array_equal(d1, d2)
     np.testing.assert_array_equal(r1, r2)
+
+
+@settings(max_examples=100, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1))
+def test_argsort_values_sorts_exactly(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(0, 3000))
+    x = [
+        rng.standard_normal(n),
+        rng.integers(-3, 4, n).astype(float),  # ties
+        np.r_[1e-9, 1e9, 1.0 + rng.integers(-50, 50, n) * np.finfo(float).eps][:n],  # cut keys tie, values differ
+        rng.choice([0.0, -0.0, np.inf, -np.inf, 1e-300, -1e-300, 5e300, 2.0], n),
+    ][seed % 4]
+    order = argsort_values(x)
+    np.testing.assert_array_equal(np.sort(order), np.arange(n))
+    np.testing.assert_array_equal(x[order], np.sort(x))
