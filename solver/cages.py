@@ -25,6 +25,7 @@ import numba as nb
 import numpy as np
 
 from .errors import CagingError, InvalidArgumentError
+from .propagate import argsort_values
 
 __all__ = [
     "Kind",
@@ -139,16 +140,24 @@ def tie_ranks(x: np.ndarray, eps: float) -> np.ndarray:
     Sorted values whose gap is at most ``eps`` fall into one class. Used to order cages so that values equal up
     to the object's tolerance are ties broken by the next key, whatever rounding path produced them.
     """
-    x = np.asarray(x, dtype=np.float64)
-    order = np.argsort(x)  # the ranks depend on the sorted values only: no need for a stable sort
-    xs = x[order]
-    new = np.empty(len(xs), dtype=np.bool_)
-    if len(xs):
-        new[0] = True
-        np.greater(np.diff(xs), eps, out=new[1:])
-    rank = np.empty(len(xs), dtype=np.int64)
-    rank[order] = np.cumsum(new) - 1
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    rank = np.empty(len(x), dtype=np.int64)
+    _ranks(x, argsort_values(x), eps, rank)  # the ranks depend on the sorted values only: any argsort
     return rank
+
+
+@nb.njit(cache=True)
+def _ranks(x, order, eps, rank):  # pragma: no cover - numba
+    """Walk ``x`` in sorted ``order``: a new rank wherever the gap to the previous value exceeds ``eps``."""
+    r = -1
+    prev = 0.0
+    for k in range(order.shape[0]):
+        i = order[k]
+        v = x[i]
+        if k == 0 or v - prev > eps:
+            r += 1
+        rank[i] = r
+        prev = v
 
 
 # --- the table --------------------------------------------------------------------------------------------
@@ -532,7 +541,7 @@ def canonical_grasps(
         return grasp_u, grasp_v  # one candidate per cage (the usual case): nothing to choose
     u, v, ru, rv = _canonical(np.asarray(grasp_u, dtype=np.float64), np.asarray(grasp_v, dtype=np.float64), tol)
     keys = [rv[:, k] for k in reversed(range(rv.shape[1]))] + [ru[:, k] for k in reversed(range(ru.shape[1]))]
-    order = np.lexsort(_packed([*keys, group]))
+    order = _lexsort([*keys, group])
     g = group[order]
     first = order[np.r_[True, g[1:] != g[:-1]]] if len(g) else order
     if len(first) != n_groups:
@@ -560,18 +569,44 @@ def _rank(
         keys.append(ranks_u[:, k])
     keys.append(tie_ranks(-crit if squeeze else crit, tol))
     keys.append(tie_ranks(-margin, tol))
-    return np.lexsort(_packed(keys))
+    return _lexsort(keys)
 
 
-def _packed(keys: list[np.ndarray]) -> list[np.ndarray]:
+def _lexsort(keys: list[np.ndarray]) -> np.ndarray:
+    """``np.lexsort(keys)`` for non-negative integer keys (the last the primary), by uint64 sorts: neighbouring
+    keys merged where their bits fit beside the row index, then one sort per merged key from the least
+    significant (each stable: the index in the low bits breaks ties), as ``np.sort`` is far faster than a
+    stable argsort. The same order, ties included."""
+    n = len(keys[0]) if keys else 0
+    ib = max(1, int(n - 1).bit_length())
+    room = 64 - ib
+    merged = _packed(keys, room)
+    if any(_bits(k) > room for k in merged):
+        return np.lexsort(merged)
+    order = np.arange(n, dtype=np.int64)
+    index = np.arange(n, dtype=np.uint64)
+    mask = np.uint64((1 << ib) - 1)
+    for k in merged:  # least significant first
+        kk = k[order].astype(np.uint64) << np.uint64(ib)
+        kk |= index
+        kk.sort()
+        order = order[(kk & mask).astype(np.int64)]
+    return order
+
+
+def _bits(k: np.ndarray) -> int:
+    return int(k.max()).bit_length() if len(k) else 0
+
+
+def _packed(keys: list[np.ndarray], room: int = 62) -> list[np.ndarray]:
     """``np.lexsort`` keys (non-negative integers, the last the primary) with neighbours merged into one int64
-    where their bits fit (the order of the rows is the same; each key fewer is one sorting pass fewer)."""
+    where their bits fit in ``room`` (the order of the rows is the same; each key fewer is one pass fewer)."""
     out: list[np.ndarray] = []
     acc, used = None, 0
     for k in reversed(keys):  # from the primary key down
         k = np.asarray(k, dtype=np.int64)
-        bits = int(k.max()).bit_length() if len(k) else 0
-        if acc is not None and used + bits <= 62:
+        bits = _bits(k)
+        if acc is not None and used + bits <= room:
             acc = (acc << bits) | k
             used += bits
         else:
@@ -618,7 +653,8 @@ def form_cages(
         z = np.zeros(0, dtype=np.int64)
         return CageGroups(squeeze, len(delta), np.zeros(0), z, np.zeros(1, dtype=np.int64), z)
     ext = extreme[members] if squeeze else -extreme[members]
-    order = np.lexsort((ext, root[members]))  # by root, then best extreme first, then index (members ascend)
+    # by root, then best extreme first (its exact dense rank), then index (members ascend)
+    order = _lexsort([tie_ranks(ext, 0.0), root[members]])
     members = members[order]
     r = root[members]
     first = np.flatnonzero(np.r_[True, r[1:] != r[:-1]])

@@ -216,3 +216,15 @@ def test_packed_sort_keys_keep_the_order(seed: int) -> None:
     m = int(rng.integers(0, 300))
     keys = [rng.integers(0, int(rng.choice([1, 2, 7, 2**20, 2**40])), m) for _ in range(int(rng.integers(1, 7)))]
     np.testing.assert_array_equal(np.lexsort(_packed(keys)), np.lexsort(keys))
+
+
+@settings(max_examples=100, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1))
+def test_lexsort_by_uint64_sorts_matches_numpy(seed: int) -> None:
+    """The cage ranking's multi-key sort is np.lexsort's order exactly, ties (by row index) included."""
+    from solver.cages import _lexsort
+
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(0, 3000))
+    keys = [rng.integers(0, 2 ** int(rng.integers(0, 45)), n) for _ in range(int(rng.integers(1, 6)))]
+    np.testing.assert_array_equal(_lexsort(keys), np.lexsort(keys))
