@@ -25,7 +25,6 @@ import numba as nb
 import numpy as np
 
 from .errors import CagingError, InvalidArgumentError
-from .propagate import argsort_values
 
 __all__ = [
     "Kind",
@@ -140,24 +139,16 @@ def tie_ranks(x: np.ndarray, eps: float) -> np.ndarray:
     Sorted values whose gap is at most ``eps`` fall into one class. Used to order cages so that values equal up
     to the object's tolerance are ties broken by the next key, whatever rounding path produced them.
     """
-    x = np.ascontiguousarray(x, dtype=np.float64)
-    rank = np.empty(len(x), dtype=np.int64)
-    _ranks(x, argsort_values(x), eps, rank)  # the ranks depend on the sorted values only: any argsort
+    x = np.asarray(x, dtype=np.float64)
+    order = np.argsort(x)  # the ranks depend on the sorted values only: no need for a stable sort
+    xs = x[order]
+    new = np.empty(len(xs), dtype=np.bool_)
+    if len(xs):
+        new[0] = True
+        np.greater(np.diff(xs), eps, out=new[1:])
+    rank = np.empty(len(xs), dtype=np.int64)
+    rank[order] = np.cumsum(new) - 1
     return rank
-
-
-@nb.njit(cache=True)
-def _ranks(x, order, eps, rank):  # pragma: no cover - numba
-    """Walk ``x`` in sorted ``order``: a new rank wherever the gap to the previous value exceeds ``eps``."""
-    r = -1
-    prev = 0.0
-    for k in range(order.shape[0]):
-        i = order[k]
-        v = x[i]
-        if k == 0 or v - prev > eps:
-            r += 1
-        rank[i] = r
-        prev = v
 
 
 # --- the table --------------------------------------------------------------------------------------------
