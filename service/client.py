@@ -57,7 +57,6 @@ from service.schemas import (
     ObjectAccepted,
     ObjectStatus,
     PlanOut,
-    QueryOut,
     Readiness,
 )
 from service.serialize import paused_gc
@@ -128,30 +127,6 @@ class QueryAnswers:
 
     def __len__(self) -> int:
         return int(self.separation.shape[0])
-
-    @classmethod
-    def from_response(cls, out: QueryOut) -> QueryAnswers:
-        rows = out.results
-        n = len(rows)
-
-        def column(name: str, dtype: Any, missing: Any = None) -> np.ndarray:
-            values = (getattr(r, name) for r in rows)
-            if missing is not None:
-                values = (missing if x is None else x for x in values)
-            return np.fromiter(values, dtype=dtype, count=n)
-
-        return cls(
-            separation=column("separation", np.float64),
-            in_collision=column("in_collision", np.bool_),
-            d_plus=column("d_plus", np.float64, np.nan),
-            squeeze_caged=column("squeeze_caged", np.bool_),
-            maximal_cage_id=column("maximal_cage_id", np.int64, -1),
-            d_minus=column("d_minus", np.float64, np.nan),
-            stretch_caged=column("stretch_caged", np.bool_),
-            minimal_cage_id=column("minimal_cage_id", np.int64, -1),
-            trapped=column("trapped", np.bool_),
-        )
-
 
     @classmethod
     def from_columns(cls, columns: dict[str, Any]) -> QueryAnswers:
