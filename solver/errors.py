@@ -36,6 +36,10 @@ class InvalidObjectError(CagingError, ValueError):
     problem is not tied to one of them.
     """
 
+    #: defaults for the subclasses that name other places (a format's ring, a mesh's face) and set their own
+    polygon: int | None = None
+    hole: int | None = None
+
     def __init__(
         self, reason: str, polygon: int | None = None, vertex: int | None = None, *, hole: int | None = None
     ) -> None:
@@ -97,7 +101,6 @@ class InvalidFormatError(InvalidObjectError):
         CagingError.__init__(self, f"{format}: {', '.join(where)}: {reason}" if where else f"{format}: {reason}")
         self.reason = reason
         self.polygon = polygon
-        self.hole = None  # a format names the ring (1...: the holes), not the hole
         self.vertex = vertex
 
     def to_dict(self) -> dict[str, object]:
@@ -183,8 +186,6 @@ class InvalidMeshError(InvalidObjectError):
             where.append(f"vertex {vertex}")
         CagingError.__init__(self, f"{', '.join(where)}: {reason}" if where else reason)
         self.reason = reason
-        self.polygon = None
-        self.hole = None
         self.vertex = vertex
 
     def to_dict(self) -> dict[str, object]:
