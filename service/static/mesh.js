@@ -6,7 +6,6 @@ import * as THREE from "three";
 import { OrbitControls } from "three/addons/controls/OrbitControls.js";
 import { GLTFLoader } from "three/addons/loaders/GLTFLoader.js";
 
-const API_KEY_HEADER = "X-API-Key";
 const POLL_MS = 250;
 const CLICK_PX = 4; // a pointer that moves farther between down and up is a drag (the orbit controls)
 const OFFSET_REL = 2e-3; // finger 1 is placed this fraction of the mesh diagonal off the surface clicked
@@ -30,25 +29,7 @@ const state = {
 
 // --- the API -------------------------------------------------------------------------------------------
 
-async function api(path, options = {}) {
-  const headers = new Headers(options.headers || {});
-  const key = $("api-key").value.trim();
-  if (key) headers.set(API_KEY_HEADER, key);
-  const response = await fetch(path, { ...options, headers });
-  if (!response.ok) {
-    let message = `${response.status} ${response.statusText}`;
-    try {
-      const body = await response.json();
-      if (body && body.error && body.error.message) message = body.error.message;
-    } catch (_) {
-      /* not JSON */
-    }
-    const err = new Error(message);
-    err.status = response.status;
-    throw err;
-  }
-  return response;
-}
+const api = window.cagingApi; // static/api.js, a classic script run before this module
 
 // --- the 3D stage --------------------------------------------------------------------------------------
 

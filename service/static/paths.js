@@ -101,15 +101,12 @@
     const seq = ++state.seq;
     info("checking…", { state: "loading" });
     const headers = { "Content-Type": "application/json", Accept: "application/json" };
-    const key = $("api-key") && $("api-key").value.trim();
-    if (key) headers["X-API-Key"] = key;
     let body;
     try {
-      const r = await fetch(`/v1/objects/${state.objectId}/paths`, {
+      const r = await window.cagingApi(`/v1/objects/${state.objectId}/paths`, {
         method: "POST", headers, body: JSON.stringify({ paths: [W] }),
-      });
+      }); // static/api.js
       body = await r.json();
-      if (!r.ok) throw new Error((body.error && body.error.message) || `${r.status}`);
     } catch (e) {
       if (seq === state.seq) info(`path check failed: ${e.message}`, { state: "error" });
       return;

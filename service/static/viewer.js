@@ -7,7 +7,6 @@
 
 (() => {
   const SVGNS = "http://www.w3.org/2000/svg";
-  const API_KEY_HEADER = "X-API-Key";
   const POLL_MS = 250;
   const HOVER_MS = 60;
   const CAGE_PAGE = 100; // cages per page of the list
@@ -31,26 +30,7 @@
 
   // --- the API ---------------------------------------------------------------------------------------
 
-  async function api(path, options = {}) {
-    const headers = new Headers(options.headers || {});
-    const key = $("api-key").value.trim();
-    if (key) headers.set(API_KEY_HEADER, key);
-    const response = await fetch(path, { ...options, headers });
-    if (!response.ok) {
-      let message = `${response.status} ${response.statusText}`;
-      try {
-        const body = await response.json();
-        if (body && body.error && body.error.message) message = body.error.message;
-        else if (body && body.detail) message = JSON.stringify(body.detail);
-      } catch (_) {
-        /* not JSON */
-      }
-      const err = new Error(message);
-      err.status = response.status;
-      throw err;
-    }
-    return response;
-  }
+  const api = window.cagingApi; // static/api.js
 
   const postJSON = (path, body) =>
     api(path, { method: "POST", headers: { "Content-Type": "application/json" }, body: JSON.stringify(body) });
